@@ -1,0 +1,236 @@
+//! Section 6.3: the predictive filter (Eqs. 24–26, Fig. 8).
+//!
+//! - **rx**: the CoM state measured by state estimation this tick;
+//! - **mx**: a model state, advanced by the LIPM each tick and blended with rx;
+//! - **tx**: mx predicted by the latency l; this is what balance control sees.
+
+use super::lipm::{self, ComState, Zmp};
+use crate::math;
+
+/// Parameters of the predictive filter.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FilterParams {
+    /// C, 1/s.
+    pub pendulum_constant: f32,
+    /// k of Eq. (26): blend gain per unit of ‖rx − mx‖ (1/(m or m/s)).
+    pub gain: f32,
+    /// ε of Eq. (25): step-noise suppression time, s.
+    pub step_noise_time: f32,
+    /// l: latency compensated by the prediction tx, s.
+    pub latency: f32,
+}
+
+/// Eq. (25): step-noise suppression f_s = 1 − exp(−max(t_s − ε, 0)² / (2ε²)),
+/// 0 right after a support exchange, rising to 1; `time_since_exchange` = t_s in s.
+pub fn step_noise_suppression(time_since_exchange: f32, step_noise_time: f32) -> f32 {
+    let late = (time_since_exchange - step_noise_time).max(0.0);
+    let eps2 = 2.0 * step_noise_time * step_noise_time;
+    1.0 - math::exp(-(late * late) / eps2)
+}
+
+/// Eq. (26): deviation factor f_d = k·‖rx − mx‖ (unbounded as printed).
+pub fn deviation_factor(gain: f32, measured: &ComState, model: &ComState) -> f32 {
+    gain * measured.distance(model)
+}
+
+/// The blend factor b = f_s·f_d of Eq. (24), clamped to [0, 1] (the paper requires
+/// b ∈ [0, 1] but Eq. 26 is unbounded); NaN maps to 0 (keep the model).
+pub fn blend_factor(step_noise: f32, deviation: f32) -> f32 {
+    math::clamp(step_noise * deviation, 0.0, 1.0)
+}
+
+/// Eq. (24): mx ← b·rx + (1 − b)·mx.
+pub fn blend(measured: &ComState, model: &ComState, b: f32) -> ComState {
+    let mix = |r: f32, m: f32| b * r + (1.0 - b) * m;
+    ComState {
+        x: mix(measured.x, model.x),
+        vx: mix(measured.vx, model.vx),
+        y: mix(measured.y, model.y),
+        vy: mix(measured.vy, model.vy),
+    }
+}
+
+/// The filter's output for one tick.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct FilterOutput {
+    /// mx after blending, support frame.
+    pub model: ComState,
+    /// tx: mx predicted by the latency, support frame. Input of balance control.
+    pub predicted: ComState,
+    /// The blend factor b used this tick.
+    pub blend: f32,
+    /// True if rx was not finite and the model coasted without it.
+    pub measurement_rejected: bool,
+}
+
+/// The predictive filter's state.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct PredictiveFilter {
+    model: ComState,
+    time_since_exchange: f32,
+    initialised: bool,
+}
+
+impl PredictiveFilter {
+    /// A filter that takes its first measurement as the model state.
+    pub const fn new() -> Self {
+        PredictiveFilter { model: ComState { x: 0.0, vx: 0.0, y: 0.0, vy: 0.0 }, time_since_exchange: 0.0, initialised: false }
+    }
+
+    /// Forgets the model; the next measurement is taken as it is.
+    pub fn reset(&mut self) {
+        *self = PredictiveFilter::new();
+    }
+
+    /// Time since the last support exchange t_s, s.
+    pub fn time_since_exchange(&self) -> f32 {
+        self.time_since_exchange
+    }
+
+    /// Relocation at a support exchange: re-expresses mx in the frame of the new
+    /// support foot, which lies at `new_support_origin` (m) in the old support frame,
+    /// and restarts t_s. Velocities are unchanged (the frames are parallel).
+    pub fn relocate(&mut self, new_support_origin_x: f32, new_support_origin_y: f32) {
+        self.model.x -= new_support_origin_x;
+        self.model.y -= new_support_origin_y;
+        self.time_since_exchange = 0.0;
+    }
+
+    /// One tick of Fig. 8.
+    ///
+    /// `measured` is rx in the current support frame; `zmp` the ZMP offset that acted
+    /// during the last period `dt` (s). If the support changed this tick, call
+    /// [`relocate`](Self::relocate) first: the model is advanced in the old frame's
+    /// geometry and the relocation moves it, then rx is blended in.
+    pub fn update(&mut self, params: &FilterParams, measured: &ComState, zmp: &Zmp, dt: f32) -> FilterOutput {
+        let c = params.pendulum_constant;
+        let measurement_ok = measured.is_finite();
+        if !self.initialised || !self.model.is_finite() {
+            if measurement_ok {
+                self.model = *measured;
+                self.initialised = true;
+            } else {
+                self.model = ComState::default();
+            }
+        } else {
+            self.model = lipm::predict(c, &self.model, zmp, dt);
+        }
+        let b = if measurement_ok {
+            let fs = step_noise_suppression(self.time_since_exchange, params.step_noise_time);
+            let fd = deviation_factor(params.gain, measured, &self.model);
+            blend_factor(fs, fd)
+        } else {
+            0.0
+        };
+        if measurement_ok {
+            self.model = blend(measured, &self.model, b);
+        }
+        if !self.model.is_finite() {
+            self.model = if measurement_ok { *measured } else { ComState::default() };
+        }
+        self.time_since_exchange = (self.time_since_exchange + dt).min(1.0e3);
+        let predicted = lipm::predict(c, &self.model, zmp, params.latency);
+        FilterOutput { model: self.model, predicted, blend: b, measurement_rejected: !measurement_ok }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const P: FilterParams = FilterParams { pendulum_constant: 1.995, gain: 0.5, step_noise_time: 0.07, latency: 0.05 };
+
+    #[test]
+    fn step_noise_suppression_rises_from_zero_to_one() {
+        assert_eq!(step_noise_suppression(0.0, 0.07), 0.0);
+        assert_eq!(step_noise_suppression(0.07, 0.07), 0.0);
+        let mut last = 0.0;
+        for i in 0..100 {
+            let f = step_noise_suppression(0.07 + i as f32 * 0.01, 0.07);
+            assert!(f >= last && f <= 1.0);
+            last = f;
+        }
+        assert!(last > 0.999);
+    }
+
+    #[test]
+    fn blend_factor_is_clamped() {
+        assert_eq!(blend_factor(1.0, 5.0), 1.0);
+        assert_eq!(blend_factor(0.5, 0.5), 0.25);
+        assert_eq!(blend_factor(f32::NAN, 1.0), 0.0);
+        assert_eq!(blend_factor(1.0, -1.0), 0.0);
+    }
+
+    #[test]
+    fn an_exact_model_is_not_disturbed_and_tx_predicts_the_latency() {
+        let mut f = PredictiveFilter::new();
+        let zmp = Zmp { x: 0.01, y: -0.01 };
+        let mut truth = ComState { x: -0.05, vx: 0.3, y: 0.19, vy: -0.1 };
+        for _ in 0..40 {
+            let out = f.update(&P, &truth, &zmp, 0.01);
+            let ahead = lipm::predict(1.995, &truth, &zmp, 0.05);
+            assert!(out.model.distance(&truth) < 1e-4);
+            assert!(out.predicted.distance(&ahead) < 1e-4);
+            truth = lipm::predict(1.995, &truth, &zmp, 0.01);
+        }
+    }
+
+    #[test]
+    fn the_model_follows_a_jump_in_the_measurement() {
+        let mut f = PredictiveFilter::new();
+        let zero = Zmp::default();
+        let mut truth = ComState { x: 0.0, vx: 0.2, y: 0.18, vy: 0.0 };
+        f.update(&P, &truth, &zero, 0.01);
+        for _ in 0..20 {
+            truth = lipm::predict(1.995, &truth, &zero, 0.01);
+            f.update(&P, &truth, &zero, 0.01);
+        }
+        // A push: +0.5 m/s.
+        truth.vx += 0.5;
+        let before = f.update(&P, &truth, &zero, 0.01).model;
+        let mut err = (before.vx - truth.vx).abs();
+        assert!(err > 0.2, "one tick does not take the whole jump (b < 1)");
+        for _ in 0..100 {
+            truth = lipm::predict(1.995, &truth, &zero, 0.01);
+            let m = f.update(&P, &truth, &zero, 0.01).model;
+            let e = (m.vx - truth.vx).abs();
+            assert!(e <= err + 1e-4, "the error never grows");
+            err = e;
+        }
+        assert!(err < 0.05, "converges: {err}");
+    }
+
+    #[test]
+    fn relocation_moves_the_model_into_the_new_frame() {
+        let mut f = PredictiveFilter::new();
+        let zero = Zmp::default();
+        let c = ComState { x: 0.06, vx: 0.25, y: 0.2, vy: 0.05 };
+        f.update(&P, &c, &zero, 0.01);
+        f.relocate(0.12, 0.4);
+        assert_eq!(f.time_since_exchange(), 0.0);
+        // Right after the exchange f_s = 0: the model is used, expressed in the new frame.
+        let rx = ComState { x: c.x - 0.12, y: c.y - 0.4, ..c };
+        let out = f.update(&P, &rx, &zero, 0.0);
+        assert_eq!(out.blend, 0.0);
+        assert!(out.model.distance(&rx) < 1e-6);
+    }
+
+    #[test]
+    fn non_finite_measurements_are_rejected_and_the_model_coasts() {
+        let mut f = PredictiveFilter::new();
+        let zero = Zmp::default();
+        let c = ComState { x: 0.0, vx: 0.1, y: 0.18, vy: 0.0 };
+        f.update(&P, &c, &zero, 0.01);
+        let bad = ComState { x: f32::NAN, ..c };
+        let out = f.update(&P, &bad, &zero, 0.01);
+        assert!(out.measurement_rejected && out.model.is_finite() && out.predicted.is_finite());
+        let out = f.update(&P, &c, &zero, 0.01);
+        assert!(!out.measurement_rejected);
+        // Never initialised with good data: a defined zero state.
+        let mut g = PredictiveFilter::new();
+        let out = g.update(&P, &bad, &zero, 0.01);
+        assert!(out.model.is_finite());
+    }
+}

@@ -1,0 +1,444 @@
+//! Section 6: Footstep Control (Algorithm 6.1).
+//!
+//! ```text
+//! FOOTSTEPCONTROL(V̌, c, λ):
+//!   s       ← REFERENCETRAJECTORY(V̌, λ)      reference.rs  Eqs. 21–23
+//!   (c, λ)  ← PREDICTIVEFILTER(c, λ)         filter.rs     Eqs. 24–26
+//!   (Z,A,T) ← BALANCECONTROL(s, c, λ)        balance.rs    Eqs. 27–34
+//!   return (A, T)
+//! ```
+//! [`FootstepController`] runs it once per control period; `lipm.rs` holds the pendulum
+//! (Eqs. 13–20) the three steps are built on.
+
+pub mod balance;
+pub mod filter;
+pub mod lipm;
+pub mod reference;
+
+pub use balance::{Amplitude, BalanceOutput, Offset2, SagittalStepStrategy, StepTimeCase, ZmpBounds};
+pub use lipm::{Arrival, AxisState, ComState, Zmp};
+pub use reference::Command;
+
+use crate::config_error::{ConfigError, check};
+use crate::joints::Side;
+use crate::math;
+use balance::BalanceParams;
+use filter::{FilterParams, PredictiveFilter};
+use reference::{NominalStepTimer, ReferenceShape};
+
+/// Every parameter of Footstep Control, SI units, the paper's conventions.
+///
+/// Defaults: the reference robot (NimbRo-OP2, `cap_gait` `config_xs1.yaml`) converted to
+/// the paper's conventions (`docs/paper-notes.md`): C = √3.98, σ from `cap_gait`'s apex
+/// velocity 0.25 m/s.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct FootstepConfig {
+    /// C: pendulum constant of ẍ = C²x (Eq. 13), 1/s. Fitted, not √(g/h).
+    pub pendulum_constant: f32,
+    /// α: lateral apex distance of the reference trajectory (Fig. 7b), m.
+    pub lateral_apex_distance: f32,
+    /// δ: minimal lateral support-exchange distance, m. Must exceed α.
+    pub min_lateral_exchange: f32,
+    /// ω: maximal lateral support-exchange distance (at |V̌_y| = 1), m. ≥ δ.
+    pub max_lateral_exchange: f32,
+    /// σ: sagittal support-exchange displacement at V̌_x = 1 (Fig. 7a), m.
+    pub sagittal_exchange: f32,
+    /// ρ: control period, s.
+    pub control_period: f32,
+    /// l: latency compensated by the predictive filter, s.
+    pub latency: f32,
+    /// k: gain of the deviation factor f_d (Eq. 26), per unit of ‖rx − mx‖.
+    pub filter_gain: f32,
+    /// ε: step-noise suppression time (Eq. 25), s.
+    pub step_noise_time: f32,
+    /// Bounds of the ZMP offset Z (support frame), m.
+    pub zmp_bounds: ZmpBounds,
+    /// c_x^max: sagittal CoM distance at which a step is due (Fig. 10b), m (±).
+    pub sagittal_com_limit: f32,
+    /// Step time when the CoM tips over the support foot (Fig. 10d), s.
+    pub tipping_step_time: f32,
+    /// T_max: the largest step time ever returned, s (≥ tipping step time).
+    pub max_step_time: f32,
+    /// Largest sagittal distance between the feet, m.
+    pub max_sagittal_step: f32,
+    /// Smallest lateral distance between the feet (no leg crossing), m.
+    pub min_step_width: f32,
+    /// Largest lateral distance between the feet, m.
+    pub max_step_width: f32,
+    /// How the sagittal footstep is chosen (Eq. 30 or the deadbeat extension).
+    pub sagittal_step: SagittalStepStrategy,
+    /// Closed loop (capture steps) if true; open loop (A = V̌, T = Ť) if false.
+    pub closed_loop: bool,
+}
+
+impl Default for FootstepConfig {
+    fn default() -> Self {
+        let pendulum_constant = math::sqrt(3.98);
+        let (alpha, delta) = (0.1746, 0.1969);
+        // cap_gait's Sigma is the sagittal apex velocity at V̌_x = 1 (0.25 m/s); the
+        // exchange displacement of that symmetric step is v·sinh(Cτ)/C.
+        let tau = math::acosh(delta / alpha) / pendulum_constant;
+        let sagittal_exchange = 0.25 * math::sinh(pendulum_constant * tau) / pendulum_constant;
+        FootstepConfig {
+            pendulum_constant,
+            lateral_apex_distance: alpha,
+            min_lateral_exchange: delta,
+            max_lateral_exchange: 0.225,
+            sagittal_exchange,
+            control_period: 0.01,
+            latency: 0.01,
+            filter_gain: 0.5,
+            step_noise_time: 0.07,
+            zmp_bounds: ZmpBounds { x_min: -0.06, x_max: 0.06, y_min: -0.03, y_max: 0.03 },
+            sagittal_com_limit: 0.15,
+            tipping_step_time: 2.0,
+            max_step_time: 2.0,
+            max_sagittal_step: 0.30,
+            min_step_width: 0.30,
+            max_step_width: 0.50,
+            sagittal_step: SagittalStepStrategy::Symmetric,
+            closed_loop: true,
+        }
+    }
+}
+
+impl FootstepConfig {
+    /// Checks every parameter and every relation between them; the error names the
+    /// first offending parameter and why.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        check::range("footstep.pendulum_constant", self.pendulum_constant, 0.1, 50.0)?;
+        check::positive("footstep.lateral_apex_distance", self.lateral_apex_distance)?;
+        check::finite("footstep.min_lateral_exchange", self.min_lateral_exchange)?;
+        check::exceeds("footstep.min_lateral_exchange", self.min_lateral_exchange, "footstep.lateral_apex_distance", self.lateral_apex_distance)?;
+        check::finite("footstep.max_lateral_exchange", self.max_lateral_exchange)?;
+        check::exceeds("footstep.max_lateral_exchange", self.max_lateral_exchange, "footstep.min_lateral_exchange", self.min_lateral_exchange)?;
+        check::positive("footstep.sagittal_exchange", self.sagittal_exchange)?;
+        check::range("footstep.control_period", self.control_period, 1e-4, 0.1)?;
+        check::range("footstep.latency", self.latency, 0.0, 0.5)?;
+        check::non_negative("footstep.filter_gain", self.filter_gain)?;
+        check::range("footstep.step_noise_time", self.step_noise_time, 1e-4, 1.0)?;
+        let z = &self.zmp_bounds;
+        check::range("footstep.zmp_bounds.x_min", z.x_min, -1.0, 0.0)?;
+        check::range("footstep.zmp_bounds.x_max", z.x_max, 0.0, 1.0)?;
+        check::range("footstep.zmp_bounds.y_min", z.y_min, -1.0, 0.0)?;
+        check::range("footstep.zmp_bounds.y_max", z.y_max, 0.0, 1.0)?;
+        check::positive("footstep.sagittal_com_limit", self.sagittal_com_limit)?;
+        check::positive("footstep.max_step_time", self.max_step_time)?;
+        check::range("footstep.max_step_time", self.max_step_time, 0.0, 10.0)?;
+        check::positive("footstep.tipping_step_time", self.tipping_step_time)?;
+        check::not_above("footstep.tipping_step_time", self.tipping_step_time, "footstep.max_step_time", self.max_step_time)?;
+        check::positive("footstep.max_sagittal_step", self.max_sagittal_step)?;
+        check::positive("footstep.min_step_width", self.min_step_width)?;
+        check::finite("footstep.max_step_width", self.max_step_width)?;
+        check::not_above("footstep.min_step_width", self.min_step_width, "footstep.max_step_width", self.max_step_width)?;
+        // The nominal gait must fit inside the step limits, or A = V̌ could not be realised.
+        if 2.0 * self.sagittal_exchange > self.max_sagittal_step {
+            return Err(check::invalid("footstep.max_sagittal_step", self.max_sagittal_step, "must be at least 2·sagittal_exchange (the nominal full step)"));
+        }
+        if 2.0 * self.min_lateral_exchange < self.min_step_width {
+            return Err(check::invalid("footstep.min_step_width", self.min_step_width, "must not exceed 2·min_lateral_exchange (the nominal step width)"));
+        }
+        if 2.0 * self.max_lateral_exchange > self.max_step_width {
+            return Err(check::invalid("footstep.max_step_width", self.max_step_width, "must be at least 2·max_lateral_exchange (the widest nominal step)"));
+        }
+        Ok(())
+    }
+
+    /// The reference-trajectory shape (C, α, δ, ω, σ).
+    pub fn shape(&self) -> ReferenceShape {
+        ReferenceShape {
+            pendulum_constant: self.pendulum_constant,
+            lateral_apex_distance: self.lateral_apex_distance,
+            min_lateral_exchange: self.min_lateral_exchange,
+            max_lateral_exchange: self.max_lateral_exchange,
+            sagittal_exchange: self.sagittal_exchange,
+        }
+    }
+
+    /// The parameters of balance control.
+    pub fn balance_params(&self) -> BalanceParams {
+        BalanceParams {
+            shape: self.shape(),
+            zmp_bounds: self.zmp_bounds,
+            sagittal_com_limit: self.sagittal_com_limit,
+            tipping_step_time: self.tipping_step_time,
+            max_step_time: self.max_step_time,
+            max_sagittal_step: self.max_sagittal_step,
+            min_step_width: self.min_step_width,
+            max_step_width: self.max_step_width,
+            sagittal_step: self.sagittal_step,
+        }
+    }
+
+    /// The parameters of the predictive filter.
+    pub fn filter_params(&self) -> FilterParams {
+        FilterParams {
+            pendulum_constant: self.pendulum_constant,
+            gain: self.filter_gain,
+            step_noise_time: self.step_noise_time,
+            latency: self.latency,
+        }
+    }
+
+    /// The largest |A_x| balance control can return (the sagittal step limit), 1.
+    pub fn max_sagittal_amplitude(&self) -> f32 {
+        self.max_sagittal_step / self.sagittal_exchange
+    }
+}
+
+/// Faults Footstep Control raised this tick.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct FootstepFaults {
+    /// The measured CoM state was not finite; the filter coasted on its model.
+    pub measurement_rejected: bool,
+    /// The measured CoM state was beyond the plausible range and was clamped into it.
+    pub measurement_clamped: bool,
+    /// The command was not finite or outside [−1, 1]³ and was sanitised.
+    pub command_sanitized: bool,
+}
+
+impl FootstepFaults {
+    /// True if any fault is raised.
+    pub fn any(&self) -> bool {
+        self.measurement_rejected || self.measurement_clamped || self.command_sanitized
+    }
+}
+
+/// Everything Footstep Control computed in one tick (its result and the intermediates
+/// that the paper's Figs. 12 and 14 plot).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct FootstepOutput {
+    /// A: swing amplitude for the motion generator.
+    pub amplitude: Amplitude,
+    /// T: time left until the next support exchange, s, in [0, T_max].
+    pub step_time: f32,
+    /// Z: the ZMP offset balance control expects (support frame), m.
+    pub zmp: Zmp,
+    /// S': the next footstep relative to the end-of-step CoM, m.
+    pub footstep: Offset2,
+    /// The next footstep relative to the support foot, m.
+    pub footstep_location: Offset2,
+    /// s: the nominal exchange state (support frame).
+    pub nominal: ComState,
+    /// Ť: the nominal time left in this step, s.
+    pub nominal_step_time: f32,
+    /// λ: the support foot this output was computed for.
+    pub support: Side,
+    /// True on the tick a support exchange was seen.
+    pub support_exchanged: bool,
+    /// rx: the measured CoM state (after range clamping).
+    pub measured: ComState,
+    /// mx: the filter's model state.
+    pub filtered: ComState,
+    /// tx: the latency-compensated state used by balance control.
+    pub predicted: ComState,
+    /// c': the achievable end-of-step state.
+    pub achievable: ComState,
+    /// Which case of Eq. (28) chose T.
+    pub step_time_case: StepTimeCase,
+    /// The predictive filter's blend factor b this tick.
+    pub blend: f32,
+    /// True if the step limits changed the footstep.
+    pub footstep_limited: bool,
+    /// True if this output is open loop (A = V̌, T = Ť).
+    pub open_loop: bool,
+    /// Faults raised this tick.
+    pub faults: FootstepFaults,
+}
+
+impl Default for Side {
+    fn default() -> Self {
+        Side::Right
+    }
+}
+
+/// Plausible CoM positions (m) and velocities (m/s); beyond them a measurement is
+/// clamped (and flagged), so that no later arithmetic can overflow.
+const PLAUSIBLE_POSITION: f32 = 5.0;
+const PLAUSIBLE_VELOCITY: f32 = 20.0;
+
+/// Algorithm 6.1, once per control period, with its state: the predictive filter's
+/// model, the nominal step timer Ť, and the last support foot and output.
+#[derive(Clone, Copy, Debug)]
+pub struct FootstepController {
+    config: FootstepConfig,
+    filter: PredictiveFilter,
+    timer: NominalStepTimer,
+    last: Option<FootstepOutput>,
+    closed_loop: bool,
+}
+
+impl FootstepController {
+    /// A controller for a validated copy of `config`.
+    pub fn new(config: &FootstepConfig) -> Result<Self, ConfigError> {
+        config.validate()?;
+        Ok(FootstepController {
+            config: *config,
+            filter: PredictiveFilter::new(),
+            timer: NominalStepTimer::default(),
+            last: None,
+            closed_loop: config.closed_loop,
+        })
+    }
+
+    /// The configuration in use.
+    pub fn config(&self) -> &FootstepConfig {
+        &self.config
+    }
+
+    /// Switches between capture steps (`true`) and the open-loop gait (`false`) at run time.
+    pub fn set_closed_loop(&mut self, closed_loop: bool) {
+        self.closed_loop = closed_loop;
+    }
+
+    /// True when capture steps are on.
+    pub fn closed_loop(&self) -> bool {
+        self.closed_loop
+    }
+
+    /// Forgets all state (filter, timer, last support); the next tick starts afresh.
+    pub fn reset(&mut self) {
+        self.filter.reset();
+        self.timer = NominalStepTimer::default();
+        self.last = None;
+    }
+
+    /// The last output, if any.
+    pub fn last_output(&self) -> Option<&FootstepOutput> {
+        self.last.as_ref()
+    }
+
+    /// FOOTSTEPCONTROL(V̌, c, λ): one control period.
+    ///
+    /// `measured` is the CoM state rx from state estimation, in the frame of the
+    /// `support` foot. A change of `support` is a support exchange: Ť restarts at the
+    /// nominal step duration and the filter's model is relocated to the new foot (at
+    /// the footstep location commanded last). Never panics; every output is finite,
+    /// T ∈ [0, T_max], |A_x| ≤ [`FootstepConfig::max_sagittal_amplitude`].
+    pub fn update(&mut self, command: Command, measured: &ComState, support: Side) -> FootstepOutput {
+        let cfg = self.config;
+        let shape = cfg.shape();
+        let mut faults = FootstepFaults::default();
+        let clean = command.sanitized();
+        faults.command_sanitized = clean != command;
+        let command = clean;
+
+        let (rx, clamped) = clamp_measurement(measured);
+        faults.measurement_clamped = clamped;
+
+        let exchanged = match &self.last {
+            Some(last) => last.support != support,
+            None => true,
+        };
+        let last_zmp = self.last.map(|o| o.zmp).unwrap_or_default();
+        if exchanged {
+            if let Some(last) = &self.last {
+                self.filter.relocate(last.footstep_location.x, last.footstep_location.y);
+            } else {
+                self.filter.reset();
+            }
+            self.timer.restart(reference::nominal_step_duration(&shape, &command, support));
+        } else {
+            self.timer.decrement(cfg.control_period);
+        }
+
+        // PREDICTIVEFILTER. On an exchange the model is advanced in the old frame with
+        // the old ZMP before being relocated; to keep the order simple and exact for
+        // parallel frames, the relocation above is applied first and the ZMP offset is
+        // re-expressed: the old ZMP sat at (Z − F) in the new frame.
+        let zmp_for_model = if exchanged {
+            match &self.last {
+                Some(last) => Zmp { x: last_zmp.x - last.footstep_location.x, y: last_zmp.y - last.footstep_location.y },
+                None => Zmp::default(),
+            }
+        } else {
+            last_zmp
+        };
+        let filtered = self.filter.update(&cfg.filter_params(), &rx, &zmp_for_model, cfg.control_period);
+        faults.measurement_rejected = filtered.measurement_rejected;
+
+        // REFERENCETRAJECTORY.
+        let nominal = reference::reference_trajectory(&shape, &command, support);
+        let nominal_step_time = self.timer.remaining;
+
+        let output = if self.closed_loop {
+            // BALANCECONTROL.
+            let b = balance::balance_control(&cfg.balance_params(), &command, &nominal.exchange_state, nominal_step_time, &filtered.predicted, support);
+            FootstepOutput {
+                amplitude: b.amplitude,
+                step_time: b.step_time,
+                zmp: b.zmp,
+                footstep: b.footstep,
+                footstep_location: b.footstep_location,
+                achievable: b.achievable,
+                step_time_case: b.step_time_case,
+                footstep_limited: b.footstep_limited,
+                open_loop: false,
+                ..self.common(&nominal.exchange_state, nominal_step_time, support, exchanged, &rx, &filtered, faults)
+            }
+        } else {
+            let amplitude = Amplitude { x: command.x, y: command.y, yaw: command.yaw };
+            let footstep = balance::footstep_from_amplitude(&shape, &command, support, &amplitude);
+            let achievable = nominal.exchange_state;
+            FootstepOutput {
+                amplitude,
+                step_time: math::clamp(nominal_step_time, 0.0, cfg.max_step_time),
+                zmp: Zmp::default(),
+                footstep,
+                footstep_location: Offset2 { x: achievable.x + footstep.x, y: achievable.y + footstep.y },
+                achievable,
+                step_time_case: StepTimeCase::LateralExchange,
+                footstep_limited: false,
+                open_loop: true,
+                ..self.common(&nominal.exchange_state, nominal_step_time, support, exchanged, &rx, &filtered, faults)
+            }
+        };
+        self.last = Some(output);
+        output
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn common(
+        &self,
+        nominal: &ComState,
+        nominal_step_time: f32,
+        support: Side,
+        exchanged: bool,
+        rx: &ComState,
+        filtered: &filter::FilterOutput,
+        faults: FootstepFaults,
+    ) -> FootstepOutput {
+        FootstepOutput {
+            nominal: *nominal,
+            nominal_step_time,
+            support,
+            support_exchanged: exchanged,
+            measured: *rx,
+            filtered: filtered.model,
+            predicted: filtered.predicted,
+            blend: filtered.blend,
+            faults,
+            ..FootstepOutput::default()
+        }
+    }
+}
+
+/// Clamps a measured state into the plausible range; NaN stays NaN (the filter rejects
+/// it). Returns the state and whether anything was clamped.
+fn clamp_measurement(m: &ComState) -> (ComState, bool) {
+    let f = |v: f32, limit: f32| if v.is_nan() { v } else { math::clamp(v, -limit, limit) };
+    let c = ComState {
+        x: f(m.x, PLAUSIBLE_POSITION),
+        vx: f(m.vx, PLAUSIBLE_VELOCITY),
+        y: f(m.y, PLAUSIBLE_POSITION),
+        vy: f(m.vy, PLAUSIBLE_VELOCITY),
+    };
+    let changed = c.x.to_bits() != m.x.to_bits()
+        || c.vx.to_bits() != m.vx.to_bits()
+        || c.y.to_bits() != m.y.to_bits()
+        || c.vy.to_bits() != m.vy.to_bits();
+    (c, changed)
+}

@@ -1,0 +1,240 @@
+//! Section 6.2: the reference trajectory (Eqs. 21–23) and the nominal step time.
+
+use super::lipm::ComState;
+use crate::joints::Side;
+use crate::math;
+
+/// The walking command V̌ = (V̌_x, V̌_y, V̌_ψ) ∈ [−1, 1]³ (sagittal, lateral, rotational),
+/// a fraction of the configured maximum step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct Command {
+    /// Sagittal command V̌_x (forward positive), 1.
+    pub x: f32,
+    /// Lateral command V̌_y (left positive), 1.
+    pub y: f32,
+    /// Rotational command V̌_ψ (counter-clockwise positive), 1.
+    pub yaw: f32,
+}
+
+impl Command {
+    /// A command.
+    pub const fn new(x: f32, y: f32, yaw: f32) -> Self {
+        Command { x, y, yaw }
+    }
+
+    /// Each component clamped to [−1, 1]; NaN becomes 0 (stand still).
+    pub fn sanitized(self) -> Command {
+        let f = |v: f32| if v.is_nan() { 0.0 } else { math::clamp(v, -1.0, 1.0) };
+        Command { x: f(self.x), y: f(self.y), yaw: f(self.yaw) }
+    }
+}
+
+/// The pendulum and reference-trajectory parameters (Fig. 7), SI units.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReferenceShape {
+    /// C, 1/s.
+    pub pendulum_constant: f32,
+    /// α, lateral apex distance, m.
+    pub lateral_apex_distance: f32,
+    /// δ, minimal lateral support-exchange distance, m.
+    pub min_lateral_exchange: f32,
+    /// ω, maximal lateral support-exchange distance, m.
+    pub max_lateral_exchange: f32,
+    /// σ, sagittal support-exchange displacement at V̌_x = 1, m.
+    pub sagittal_exchange: f32,
+}
+
+/// Eq. (21): the nominal lateral support-exchange location ξ_y (m, support frame) for the
+/// lateral command `command_y` while standing on `support`.
+///
+/// The leading step (the support sign equals sgn V̌_y) exchanges between δ and ω;
+/// the trailing step (and walking in place) at δ.
+pub fn lateral_support_exchange_location(shape: &ReferenceShape, command_y: f32, support: Side) -> f32 {
+    let lambda = support.sign();
+    let leading = command_y != 0.0 && (command_y > 0.0) == (lambda > 0.0);
+    let delta = shape.min_lateral_exchange;
+    if leading {
+        lambda * (delta + math::abs(command_y) * (shape.max_lateral_exchange - delta))
+    } else {
+        lambda * delta
+    }
+}
+
+/// Eq. (22): the nominal sagittal support-exchange location ξ_x = V̌_x·σ (m).
+pub fn sagittal_support_exchange_location(shape: &ReferenceShape, command_x: f32) -> f32 {
+    command_x * shape.sagittal_exchange
+}
+
+/// τ of Eq. (23): the time (s) the CoM needs from the lateral apex α to the lateral
+/// distance |ξ_y|, i.e. t_pos(ξ_y, λα, 0) of Eq. (16) in closed form, acosh(|ξ_y|/α)/C.
+pub fn time_from_apex(shape: &ReferenceShape, lateral_exchange: f32) -> f32 {
+    let ratio = math::abs(lateral_exchange) / shape.lateral_apex_distance;
+    // ratio ≥ δ/α > 1 for a validated shape; guard anyway so the result is never NaN.
+    math::acosh(ratio.max(1.0)) / shape.pendulum_constant
+}
+
+/// The nominal duration Ť (s) of a whole step on `support`: from the previous exchange
+/// distance |ξ_y(V̌, −λ)| in through the apex and out to |ξ_y(V̌, λ)|, τ_prev + τ.
+///
+/// Equals the paper's Ť = 2τ when walking in place or straight; differs when walking
+/// sideways, where the leading and trailing steps exchange at different distances
+/// (see `docs/paper-notes.md`, "Nominal step time").
+pub fn nominal_step_duration(shape: &ReferenceShape, command: &Command, support: Side) -> f32 {
+    let previous = lateral_support_exchange_location(shape, command.y, support.other());
+    let next = lateral_support_exchange_location(shape, command.y, support);
+    time_from_apex(shape, previous) + time_from_apex(shape, next)
+}
+
+/// The nominal end-of-step state s and the nominal step duration.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct NominalStep {
+    /// s = (s_x, ṡ_x, s_y, ṡ_y): the CoM state at the nominal support exchange,
+    /// support-foot frame (m, m/s).
+    pub exchange_state: ComState,
+    /// τ: time from the lateral apex to the exchange, s.
+    pub time_from_apex: f32,
+    /// Ť at the start of the step: τ_prev + τ, s.
+    pub step_duration: f32,
+}
+
+/// Eq. (23): the nominal support-exchange state s for command V̌ on `support`
+/// (REFERENCETRAJECTORY of Algorithm 6.1).
+///
+/// ṡ_x is the *end-of-step* velocity of the symmetric sagittal step of duration Ť,
+/// C·ξ_x·coth(C·Ť/2); the paper prints C·ξ_x·csch(Cτ), the mid-stance velocity
+/// (see `docs/paper-notes.md`). Balance control does not use ṡ_x.
+pub fn reference_trajectory(shape: &ReferenceShape, command: &Command, support: Side) -> NominalStep {
+    let c = shape.pendulum_constant;
+    let xi_x = sagittal_support_exchange_location(shape, command.x);
+    let xi_y = lateral_support_exchange_location(shape, command.y, support);
+    let tau = time_from_apex(shape, xi_y);
+    let step_duration = nominal_step_duration(shape, command, support);
+    let half = 0.5 * c * step_duration;
+    // coth(half) with half ≥ C·τ_δ > 0 for a validated shape.
+    let coth = math::cosh(half) / math::sinh(half).max(1e-6);
+    let alpha = shape.lateral_apex_distance;
+    let lateral_speed = c * math::sqrt((xi_y * xi_y - alpha * alpha).max(0.0));
+    NominalStep {
+        exchange_state: ComState {
+            x: xi_x,
+            vx: c * xi_x * coth,
+            y: xi_y,
+            vy: support.sign() * lateral_speed,
+        },
+        time_from_apex: tau,
+        step_duration,
+    }
+}
+
+/// The nominal step time Ť: set to the nominal step duration at each support exchange
+/// and decremented by the control period in every tick (Section 6.2), floored at 0.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct NominalStepTimer {
+    /// Ť, the nominal time left in the current step, s.
+    pub remaining: f32,
+}
+
+impl NominalStepTimer {
+    /// Restarts the timer at a support exchange.
+    pub fn restart(&mut self, step_duration: f32) {
+        self.remaining = step_duration.max(0.0);
+    }
+
+    /// Decrements Ť by one control period `dt` (s), never below 0.
+    pub fn decrement(&mut self, dt: f32) {
+        self.remaining = (self.remaining - dt).max(0.0);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::lipm::{self, AxisState};
+    use super::*;
+
+    fn shape() -> ReferenceShape {
+        ReferenceShape {
+            pendulum_constant: 1.995,
+            lateral_apex_distance: 0.1746,
+            min_lateral_exchange: 0.1969,
+            max_lateral_exchange: 0.225,
+            sagittal_exchange: 0.0653,
+        }
+    }
+
+    #[test]
+    fn leading_and_trailing_exchange_locations() {
+        let s = shape();
+        // Walking left (V̌_y > 0): the right foot (λ = +1) is support on the leading step.
+        assert!((lateral_support_exchange_location(&s, 1.0, Side::Right) - 0.225).abs() < 1e-6);
+        assert!((lateral_support_exchange_location(&s, 1.0, Side::Left) + 0.1969).abs() < 1e-6);
+        assert!((lateral_support_exchange_location(&s, -0.5, Side::Left) + (0.1969 + 0.5 * 0.0281)).abs() < 1e-6);
+        assert!((lateral_support_exchange_location(&s, 0.0, Side::Right) - 0.1969).abs() < 1e-6);
+        assert!((sagittal_support_exchange_location(&s, -0.5) + 0.5 * 0.0653).abs() < 1e-7);
+    }
+
+    #[test]
+    fn nominal_state_lies_on_the_apex_orbit() {
+        let s = shape();
+        for &vy in &[-1.0f32, -0.3, 0.0, 0.4, 1.0] {
+            for side in [Side::Left, Side::Right] {
+                let cmd = Command::new(0.5, vy, 0.0);
+                let n = reference_trajectory(&s, &cmd, side);
+                let st = n.exchange_state;
+                // Lateral: the energy of s equals that of the apex state (α, 0).
+                let e = lipm::orbital_energy(1.995, AxisState { position: st.y, velocity: st.vy });
+                let e_apex = lipm::orbital_energy(1.995, AxisState { position: 0.1746, velocity: 0.0 });
+                assert!((e - e_apex).abs() < 1e-6);
+                // Moving outward (away from the support foot) at the exchange.
+                assert!(st.vy * side.sign() >= 0.0 && st.y * side.sign() > 0.0);
+                // τ takes the apex state to s.
+                let p = lipm::predict_axis(1.995, n.time_from_apex, AxisState { position: side.sign() * 0.1746, velocity: 0.0 });
+                assert!((p.position - st.y).abs() < 1e-5 && (p.velocity - st.vy).abs() < 1e-4);
+                // Sagittal: the symmetric step from −ξ_x ends at ξ_x with ṡ_x after Ť.
+                let q = lipm::predict_axis(1.995, n.step_duration, AxisState { position: -st.x, velocity: st.vx });
+                assert!((q.position - st.x).abs() < 1e-5 && (q.velocity - st.vx).abs() < 1e-4);
+            }
+        }
+    }
+
+    #[test]
+    fn nominal_step_duration_matches_the_lateral_pendulum() {
+        let s = shape();
+        for &vy in &[-1.0f32, -0.5, 0.0, 0.5, 1.0] {
+            for side in [Side::Left, Side::Right] {
+                let cmd = Command::new(0.0, vy, 0.0);
+                let t = nominal_step_duration(&s, &cmd, side);
+                // Start: the CoM at the previous exchange distance, moving inward.
+                let prev = lateral_support_exchange_location(&s, vy, side.other()).abs();
+                let v0 = -side.sign() * 1.995 * (prev * prev - 0.1746f32 * 0.1746).sqrt();
+                let start = AxisState { position: side.sign() * prev, velocity: v0 };
+                let target = lateral_support_exchange_location(&s, vy, side);
+                let t_pos = lipm::time_to_position(1.995, target, start).time().unwrap();
+                assert!((t - t_pos).abs() < 2e-4, "vy={vy} {t} vs {t_pos}");
+            }
+        }
+        // In place: Ť = 2τ = 0.50 s for the reference robot.
+        let t0 = nominal_step_duration(&s, &Command::default(), Side::Left);
+        assert!((t0 - 0.5).abs() < 0.005);
+    }
+
+    #[test]
+    fn timer_counts_down_and_floors() {
+        let mut t = NominalStepTimer::default();
+        t.restart(0.025);
+        t.decrement(0.01);
+        assert!((t.remaining - 0.015).abs() < 1e-7);
+        t.decrement(0.01);
+        t.decrement(0.01);
+        assert_eq!(t.remaining, 0.0);
+    }
+
+    #[test]
+    fn command_sanitizing() {
+        let c = Command::new(f32::NAN, 3.0, -f32::INFINITY).sanitized();
+        assert_eq!(c, Command::new(0.0, 1.0, -1.0));
+    }
+}

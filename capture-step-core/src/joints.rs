@@ -1,0 +1,304 @@
+//! The generic humanoid joint set of the paper's Fig. 4.
+//!
+//! # Frames and sign conventions
+//! Robot (trunk) frame: right-handed, **x forward, y left, z up**. Every joint angle is a
+//! right-hand rotation about its axis *in the zero pose* (all links hanging straight
+//! down, feet flat, arms down): roll about +x, pitch about +y, yaw about +z, for the left
+//! and the right side alike (not mirrored). So, from the zero pose:
+//! - positive hip/ankle **roll** moves the foot to the **left** (+y),
+//! - positive hip **pitch** moves the foot **backward** (−x); a positive **knee** angle
+//!   bends the shank backward (the human knee); positive ankle pitch tilts the toes up,
+//! - positive hip **yaw** turns the toes to the **left**.
+//! - Arms: positive shoulder pitch swings the hand backward, positive shoulder roll
+//!   moves it to the left, positive elbow bends the forearm backward (raising it forward
+//!   needs a negative elbow angle under this rule; see the arm interface).
+//! - Head: positive yaw looks left, positive pitch looks down.
+//!
+//! These are exactly the conventions under which the paper's Eqs. (1)–(5) and (10)–(12)
+//! hold as printed (e.g. the pushout `−λ·K6·|A|` moves the right leg, λ = +1, to −y).
+//! A robot whose servos are mounted otherwise maps through per-joint signs and offsets
+//! in its hardware binding, not here.
+
+/// The sign λ of a side: −1 for the left, +1 for the right (paper, Section 3).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum Side {
+    /// Left side, λ = −1.
+    Left,
+    /// Right side, λ = +1.
+    Right,
+}
+
+impl Side {
+    /// The paper's sign λ ∈ {−1, +1}: −1 for the left, +1 for the right.
+    #[inline]
+    pub const fn sign(self) -> f32 {
+        match self {
+            Side::Left => -1.0,
+            Side::Right => 1.0,
+        }
+    }
+
+    /// The other side.
+    #[inline]
+    pub const fn other(self) -> Side {
+        match self {
+            Side::Left => Side::Right,
+            Side::Right => Side::Left,
+        }
+    }
+
+    /// The side whose sign is `lambda`'s sign (`Right` for +0 and NaN).
+    #[inline]
+    pub fn from_sign(lambda: f32) -> Side {
+        if lambda < 0.0 { Side::Left } else { Side::Right }
+    }
+}
+
+macro_rules! joints {
+    ($( $(#[$doc:meta])* $name:ident = $idx:expr ),* $(,)?) => {
+        /// One joint of the generic humanoid chain (Fig. 4).
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+        #[cfg_attr(feature = "defmt", derive(defmt::Format))]
+        #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+        #[repr(u8)]
+        pub enum JointId {
+            $( $(#[$doc])* $name = $idx, )*
+        }
+
+        impl JointId {
+            /// Every joint, in index order.
+            pub const ALL: [JointId; JOINT_COUNT] = [ $( JointId::$name, )* ];
+
+            /// A stable, human-readable name (`"left_hip_yaw"` …).
+            pub const fn name(self) -> &'static str {
+                match self {
+                    $( JointId::$name => stringify!($name), )*
+                }
+            }
+        }
+    };
+}
+
+/// Number of joints in the generic chain.
+pub const JOINT_COUNT: usize = 20;
+
+joints! {
+    /// Left hip yaw (about z).
+    LeftHipYaw = 0,
+    /// Left hip roll (about x).
+    LeftHipRoll = 1,
+    /// Left hip pitch (about y).
+    LeftHipPitch = 2,
+    /// Left knee (pitch, about y).
+    LeftKnee = 3,
+    /// Left ankle pitch (about y).
+    LeftAnklePitch = 4,
+    /// Left ankle roll (about x).
+    LeftAnkleRoll = 5,
+    /// Right hip yaw.
+    RightHipYaw = 6,
+    /// Right hip roll.
+    RightHipRoll = 7,
+    /// Right hip pitch.
+    RightHipPitch = 8,
+    /// Right knee.
+    RightKnee = 9,
+    /// Right ankle pitch.
+    RightAnklePitch = 10,
+    /// Right ankle roll.
+    RightAnkleRoll = 11,
+    /// Left shoulder pitch (about y).
+    LeftShoulderPitch = 12,
+    /// Left shoulder roll (about x).
+    LeftShoulderRoll = 13,
+    /// Left elbow (pitch, about y).
+    LeftElbow = 14,
+    /// Right shoulder pitch.
+    RightShoulderPitch = 15,
+    /// Right shoulder roll.
+    RightShoulderRoll = 16,
+    /// Right elbow.
+    RightElbow = 17,
+    /// Head yaw (about z).
+    HeadYaw = 18,
+    /// Head pitch (about y).
+    HeadPitch = 19,
+}
+
+impl JointId {
+    /// Position of this joint in a [`JointArray`].
+    #[inline]
+    pub const fn index(self) -> usize {
+        self as usize
+    }
+}
+
+/// A fixed-size array with one value per joint, indexed by [`JointId`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct JointArray<T>(pub [T; JOINT_COUNT]);
+
+impl<T: Copy> JointArray<T> {
+    /// Every joint set to `value`.
+    pub const fn splat(value: T) -> Self {
+        JointArray([value; JOINT_COUNT])
+    }
+}
+
+impl<T: Copy + Default> Default for JointArray<T> {
+    fn default() -> Self {
+        JointArray([T::default(); JOINT_COUNT])
+    }
+}
+
+impl<T> JointArray<T> {
+    /// Iterates over `(JointId, &value)` pairs in index order.
+    pub fn iter(&self) -> impl Iterator<Item = (JointId, &T)> {
+        JointId::ALL.iter().copied().zip(self.0.iter())
+    }
+}
+
+impl<T> core::ops::Index<JointId> for JointArray<T> {
+    type Output = T;
+    #[inline]
+    fn index(&self, joint: JointId) -> &T {
+        // `joint as usize` < JOINT_COUNT by construction of the enum: cannot panic.
+        &self.0[joint.index()]
+    }
+}
+
+impl<T> core::ops::IndexMut<JointId> for JointArray<T> {
+    #[inline]
+    fn index_mut(&mut self, joint: JointId) -> &mut T {
+        &mut self.0[joint.index()]
+    }
+}
+
+/// The six joint angles of one leg (radians).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct LegJoints {
+    /// Hip yaw (about z), rad.
+    pub hip_yaw: f32,
+    /// Hip roll (about x), rad.
+    pub hip_roll: f32,
+    /// Hip pitch (about y), rad.
+    pub hip_pitch: f32,
+    /// Knee (about y), rad.
+    pub knee: f32,
+    /// Ankle pitch (about y), rad.
+    pub ankle_pitch: f32,
+    /// Ankle roll (about x), rad.
+    pub ankle_roll: f32,
+}
+
+/// The three joint angles of one arm (radians).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct ArmJoints {
+    /// Shoulder pitch (about y), rad.
+    pub shoulder_pitch: f32,
+    /// Shoulder roll (about x), rad.
+    pub shoulder_roll: f32,
+    /// Elbow (about y), rad.
+    pub elbow: f32,
+}
+
+impl JointArray<f32> {
+    /// The leg joints of `side`.
+    pub fn leg(&self, side: Side) -> LegJoints {
+        use JointId::*;
+        let [y, r, p, k, ap, ar] = match side {
+            Side::Left => [LeftHipYaw, LeftHipRoll, LeftHipPitch, LeftKnee, LeftAnklePitch, LeftAnkleRoll],
+            Side::Right => [RightHipYaw, RightHipRoll, RightHipPitch, RightKnee, RightAnklePitch, RightAnkleRoll],
+        };
+        LegJoints {
+            hip_yaw: self[y],
+            hip_roll: self[r],
+            hip_pitch: self[p],
+            knee: self[k],
+            ankle_pitch: self[ap],
+            ankle_roll: self[ar],
+        }
+    }
+
+    /// Writes the leg joints of `side`.
+    pub fn set_leg(&mut self, side: Side, leg: LegJoints) {
+        use JointId::*;
+        let [y, r, p, k, ap, ar] = match side {
+            Side::Left => [LeftHipYaw, LeftHipRoll, LeftHipPitch, LeftKnee, LeftAnklePitch, LeftAnkleRoll],
+            Side::Right => [RightHipYaw, RightHipRoll, RightHipPitch, RightKnee, RightAnklePitch, RightAnkleRoll],
+        };
+        self[y] = leg.hip_yaw;
+        self[r] = leg.hip_roll;
+        self[p] = leg.hip_pitch;
+        self[k] = leg.knee;
+        self[ap] = leg.ankle_pitch;
+        self[ar] = leg.ankle_roll;
+    }
+
+    /// The arm joints of `side`.
+    pub fn arm(&self, side: Side) -> ArmJoints {
+        use JointId::*;
+        let [p, r, e] = match side {
+            Side::Left => [LeftShoulderPitch, LeftShoulderRoll, LeftElbow],
+            Side::Right => [RightShoulderPitch, RightShoulderRoll, RightElbow],
+        };
+        ArmJoints { shoulder_pitch: self[p], shoulder_roll: self[r], elbow: self[e] }
+    }
+
+    /// Writes the arm joints of `side`.
+    pub fn set_arm(&mut self, side: Side, arm: ArmJoints) {
+        use JointId::*;
+        let [p, r, e] = match side {
+            Side::Left => [LeftShoulderPitch, LeftShoulderRoll, LeftElbow],
+            Side::Right => [RightShoulderPitch, RightShoulderRoll, RightElbow],
+        };
+        self[p] = arm.shoulder_pitch;
+        self[r] = arm.shoulder_roll;
+        self[e] = arm.elbow;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn indices_are_dense_and_names_unique() {
+        for (i, j) in JointId::ALL.iter().enumerate() {
+            assert_eq!(j.index(), i);
+        }
+        for a in JointId::ALL {
+            for b in JointId::ALL {
+                if a != b {
+                    assert_ne!(a.name(), b.name());
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn leg_and_arm_round_trip() {
+        let mut q = JointArray::splat(0.0f32);
+        let leg = LegJoints { hip_yaw: 1.0, hip_roll: 2.0, hip_pitch: 3.0, knee: 4.0, ankle_pitch: 5.0, ankle_roll: 6.0 };
+        q.set_leg(Side::Right, leg);
+        assert_eq!(q.leg(Side::Right), leg);
+        assert_eq!(q.leg(Side::Left), LegJoints::default());
+        assert_eq!(q[JointId::RightKnee], 4.0);
+        let arm = ArmJoints { shoulder_pitch: 0.1, shoulder_roll: 0.2, elbow: 0.3 };
+        q.set_arm(Side::Left, arm);
+        assert_eq!(q.arm(Side::Left), arm);
+        assert_eq!(q[JointId::LeftElbow], 0.3);
+    }
+
+    #[test]
+    fn side_signs_follow_the_paper() {
+        assert_eq!(Side::Left.sign(), -1.0);
+        assert_eq!(Side::Right.sign(), 1.0);
+        assert_eq!(Side::from_sign(-0.5), Side::Left);
+        assert_eq!(Side::Left.other(), Side::Right);
+    }
+}

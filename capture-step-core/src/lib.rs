@@ -1,0 +1,27 @@
+//! # capture-step-core
+//!
+//! The `no_std`, allocation-free core of the Capture Step Framework (Missura, Bennewitz,
+//! Behnke, *Capture Steps: Robust Walking for Humanoid Robots*, IJHR 2020).
+//!
+//! The crate mirrors the paper's Fig. 1:
+//! - [`footstep`] — Section 6: the linear inverted pendulum (Eqs. 13–20), the reference
+//!   trajectory (Eqs. 21–23), the predictive filter (Eqs. 24–26), balance control
+//!   (Eqs. 27–34) and Algorithm 6.1, [`footstep::FootstepController`].
+//!
+//! Everything is `f32`; every transcendental and square root goes through [`math`]
+//! (`libm`, or deterministic `f32` kernels), so the same inputs give bit-identical
+//! outputs on a PC and on a Cortex-M.
+#![no_std]
+#![forbid(unsafe_code)]
+#![deny(missing_docs)]
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing, clippy::panic))]
+
+pub mod config;
+pub mod config_error;
+pub mod footstep;
+pub mod joints;
+pub mod math;
+
+pub use config::Config;
+pub use config_error::{ConfigError, ConfigErrorReason};
+pub use joints::{JointArray, JointId, Side};

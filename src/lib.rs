@@ -1,0 +1,17 @@
+//! # capture-step
+//!
+//! Push-recovering walking for servo-driven humanoid robots: an implementation of the
+//! Capture Step Framework (Missura, Bennewitz, Behnke, IJHR 2020).
+//!
+//! This root package re-exports the library crates and owns the workspace's examples,
+//! benchmarks and integration tests:
+//! - [`core`] — `capture-step-core`, the `no_std` controller;
+//! - [`pendulum_world`] — an exact linear-inverted-pendulum biped (host only) to test the
+//!   footstep controller against, with pushes, an open-loop baseline and the
+//!   capturability bound.
+#![forbid(unsafe_code)]
+#![deny(missing_docs)]
+
+pub use capture_step_core as core;
+
+pub mod pendulum_world;
