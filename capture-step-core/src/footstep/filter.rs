@@ -98,41 +98,52 @@ impl PredictiveFilter {
         self.time_since_exchange = 0.0;
     }
 
-    /// One tick of Fig. 8.
-    ///
-    /// `measured` is rx in the current support frame; `zmp` the ZMP offset that acted
-    /// during the last period `dt` (s). If the support changed this tick, call
-    /// [`relocate`](Self::relocate) first: the model is advanced in the old frame's
-    /// geometry and the relocation moves it, then rx is blended in.
-    pub fn update(&mut self, params: &FilterParams, measured: &ComState, zmp: &Zmp, dt: f32) -> FilterOutput {
-        let c = params.pendulum_constant;
+    /// Advances the model state mx by `t` seconds of the LIPM with ZMP offset `zmp`
+    /// (Eq. 20), and t_s with it. A model that is not initialised stays as it is.
+    pub fn advance(&mut self, pendulum_constant: f32, zmp: &Zmp, t: f32) {
+        if self.initialised {
+            self.model = lipm::predict(pendulum_constant, &self.model, zmp, t);
+        }
+        self.time_since_exchange = (self.time_since_exchange + t).min(1.0e3);
+    }
+
+    /// Eqs. (24)–(26): blends the measurement rx into the model, mx ← b·rx + (1 − b)·mx,
+    /// with b = clamp(f_s·f_d, 0, 1). The first finite measurement initialises mx. A
+    /// non-finite rx is rejected (the model coasts); a model that became non-finite is
+    /// replaced by rx (or zero). Returns the blend factor and whether rx was rejected.
+    pub fn correct(&mut self, params: &FilterParams, measured: &ComState) -> (f32, bool) {
         let measurement_ok = measured.is_finite();
         if !self.initialised || !self.model.is_finite() {
-            if measurement_ok {
-                self.model = *measured;
-                self.initialised = true;
-            } else {
-                self.model = ComState::default();
-            }
-        } else {
-            self.model = lipm::predict(c, &self.model, zmp, dt);
-        }
-        let b = if measurement_ok {
-            let fs = step_noise_suppression(self.time_since_exchange, params.step_noise_time);
-            let fd = deviation_factor(params.gain, measured, &self.model);
-            blend_factor(fs, fd)
-        } else {
-            0.0
-        };
-        if measurement_ok {
-            self.model = blend(measured, &self.model, b);
-        }
-        if !self.model.is_finite() {
             self.model = if measurement_ok { *measured } else { ComState::default() };
+            self.initialised = measurement_ok;
+            return (if measurement_ok { 1.0 } else { 0.0 }, !measurement_ok);
         }
-        self.time_since_exchange = (self.time_since_exchange + dt).min(1.0e3);
-        let predicted = lipm::predict(c, &self.model, zmp, params.latency);
-        FilterOutput { model: self.model, predicted, blend: b, measurement_rejected: !measurement_ok }
+        if !measurement_ok {
+            return (0.0, true);
+        }
+        let fs = step_noise_suppression(self.time_since_exchange, params.step_noise_time);
+        let fd = deviation_factor(params.gain, measured, &self.model);
+        let b = blend_factor(fs, fd);
+        self.model = blend(measured, &self.model, b);
+        (b, false)
+    }
+
+    /// The block tx: mx predicted by the latency l with ZMP offset `zmp`.
+    pub fn latency_prediction(&self, params: &FilterParams, zmp: &Zmp) -> ComState {
+        lipm::predict(params.pendulum_constant, &self.model, zmp, params.latency)
+    }
+
+    /// One tick of Fig. 8 without a support exchange: advance mx by `dt` (s) under
+    /// `zmp`, blend rx in, predict tx.
+    pub fn update(&mut self, params: &FilterParams, measured: &ComState, zmp: &Zmp, dt: f32) -> FilterOutput {
+        self.advance(params.pendulum_constant, zmp, dt);
+        let (blend, measurement_rejected) = self.correct(params, measured);
+        FilterOutput { model: self.model, predicted: self.latency_prediction(params, zmp), blend, measurement_rejected }
+    }
+
+    /// The model state mx.
+    pub fn model(&self) -> &ComState {
+        &self.model
     }
 }
 

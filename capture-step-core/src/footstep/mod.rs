@@ -316,11 +316,22 @@ impl FootstepController {
     /// `measured` is the CoM state rx from state estimation, in the frame of the
     /// `support` foot. A change of `support` is a support exchange: Ť restarts at the
     /// nominal step duration and the filter's model is relocated to the new foot (at
-    /// the footstep location commanded last). Never panics; every output is finite,
-    /// T ∈ [0, T_max], |A_x| ≤ [`FootstepConfig::max_sagittal_amplitude`].
-    pub fn update(&mut self, command: Command, measured: &ComState, support: Side) -> FootstepOutput {
+    /// the footstep location commanded last).
+    ///
+    /// `time_since_exchange` (s) tells, on the tick a support exchange is seen, how
+    /// long before this measurement it happened (a motion generator or simulator knows
+    /// it to within a fraction of a period). With it, the filter's model is advanced in
+    /// the old frame up to the exchange and in the new one after it, and Ť starts that
+    /// much shorter. `None` (or a value outside [0, ρ]) means "at this measurement",
+    /// as the paper does. It is ignored on ticks without an exchange.
+    ///
+    /// Never panics; every output is finite, T ∈ [0, T_max],
+    /// |A_x| ≤ [`FootstepConfig::max_sagittal_amplitude`].
+    pub fn update(&mut self, command: Command, measured: &ComState, support: Side, time_since_exchange: Option<f32>) -> FootstepOutput {
         let cfg = self.config;
         let shape = cfg.shape();
+        let filter_params = cfg.filter_params();
+        let dt = cfg.control_period;
         let mut faults = FootstepFaults::default();
         let clean = command.sanitized();
         faults.command_sanitized = clean != command;
@@ -333,32 +344,38 @@ impl FootstepController {
             Some(last) => last.support != support,
             None => true,
         };
-        let last_zmp = self.last.map(|o| o.zmp).unwrap_or_default();
-        if exchanged {
-            if let Some(last) = &self.last {
-                self.filter.relocate(last.footstep_location.x, last.footstep_location.y);
-            } else {
-                self.filter.reset();
-            }
-            self.timer.restart(reference::nominal_step_duration(&shape, &command, support));
-        } else {
-            self.timer.decrement(cfg.control_period);
-        }
 
-        // PREDICTIVEFILTER. On an exchange the model is advanced in the old frame with
-        // the old ZMP before being relocated; to keep the order simple and exact for
-        // parallel frames, the relocation above is applied first and the ZMP offset is
-        // re-expressed: the old ZMP sat at (Z − F) in the new frame.
-        let zmp_for_model = if exchanged {
-            match &self.last {
-                Some(last) => Zmp { x: last_zmp.x - last.footstep_location.x, y: last_zmp.y - last.footstep_location.y },
-                None => Zmp::default(),
+        // PREDICTIVEFILTER: advance the model mx over the last period, relocating it at
+        // an exchange, then blend rx in.
+        match (&self.last, exchanged) {
+            (Some(last), false) => {
+                self.filter.advance(cfg.pendulum_constant, &last.zmp, dt);
+                self.timer.decrement(dt);
             }
-        } else {
-            last_zmp
+            (Some(last), true) => {
+                let after = match time_since_exchange {
+                    Some(t) if t >= 0.0 && t <= dt => t,
+                    _ => 0.0,
+                };
+                self.filter.advance(cfg.pendulum_constant, &last.zmp, dt - after);
+                self.filter.relocate(last.footstep_location.x, last.footstep_location.y);
+                self.filter.advance(cfg.pendulum_constant, &Zmp::default(), after);
+                self.timer.restart(reference::nominal_step_duration(&shape, &command, support) - after);
+            }
+            (None, _) => {
+                self.filter.reset();
+                self.timer.restart(reference::nominal_step_duration(&shape, &command, support));
+            }
+        }
+        let (blend, rejected) = self.filter.correct(&filter_params, &rx);
+        faults.measurement_rejected = rejected;
+        let filtered = filter::FilterOutput {
+            model: *self.filter.model(),
+            // tx assumes the ZMP of the last command keeps acting over the latency.
+            predicted: self.filter.latency_prediction(&filter_params, &self.last.filter(|_| !exchanged).map(|o| o.zmp).unwrap_or_default()),
+            blend,
+            measurement_rejected: rejected,
         };
-        let filtered = self.filter.update(&cfg.filter_params(), &rx, &zmp_for_model, cfg.control_period);
-        faults.measurement_rejected = filtered.measurement_rejected;
 
         // REFERENCETRAJECTORY.
         let nominal = reference::reference_trajectory(&shape, &command, support);
@@ -382,10 +399,12 @@ impl FootstepController {
         } else {
             let amplitude = Amplitude { x: command.x, y: command.y, yaw: command.yaw };
             let footstep = balance::footstep_from_amplitude(&shape, &command, support, &amplitude);
-            let achievable = nominal.exchange_state;
+            let step_time = math::clamp(nominal_step_time, 0.0, cfg.max_step_time);
+            // The open-loop gait commands no ZMP; predict the exchange state with Z = 0.
+            let achievable = lipm::predict(cfg.pendulum_constant, &filtered.predicted, &Zmp::default(), step_time);
             FootstepOutput {
                 amplitude,
-                step_time: math::clamp(nominal_step_time, 0.0, cfg.max_step_time),
+                step_time,
                 zmp: Zmp::default(),
                 footstep,
                 footstep_location: Offset2 { x: achievable.x + footstep.x, y: achievable.y + footstep.y },

@@ -1,0 +1,189 @@
+//! The walkers that drive the pendulum world, and the sensor between them.
+//!
+//! - [`CaptureStepWalker`]: the crate's footstep controller (Algorithm 6.1). Its
+//!   amplitude A is realised as a footstep by the inverse of Eqs. (32)–(33) — exactly
+//!   what a motion generator does with A — and its ZMP offset Z is applied.
+//! - [`OpenLoopWalker`]: the same world stepping with nominal, unmodified steps
+//!   (A = V̌, T = Ť), plus the passive stability of a stiff ankle and a finite foot:
+//!   the ZMP is pushed against the deviation of the capture point from the nominal
+//!   trajectory, `Z = gain·((c − c_nom) + (ċ − ċ_nom)/C)`, clipped to the foot by the
+//!   world. A fair baseline, not a straw man: the ankle uses the whole foot, while the
+//!   capture-step controller keeps its ZMP within its configured bounds.
+
+use super::WorldCommand;
+use capture_step_core::footstep::{self, balance, lipm, Command, ComState, FootstepConfig, FootstepController, FootstepOutput, Zmp};
+use capture_step_core::joints::Side;
+use capture_step_core::ConfigError;
+
+/// What the controller is told each tick.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Measurement {
+    /// CoM state in the support frame (as state estimation would report it).
+    pub com: ComState,
+    /// Support foot.
+    pub support: Side,
+    /// On a tick where the support changed: how long before the measurement, s.
+    pub time_since_exchange: Option<f32>,
+}
+
+/// A sensor with optional latency (whole ticks) and deterministic uniform noise.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sensor {
+    /// Delay in ticks (0 = the current state).
+    pub latency_ticks: usize,
+    /// Half-range of the uniform position noise, m.
+    pub position_noise: f32,
+    /// Half-range of the uniform velocity noise, m/s.
+    pub velocity_noise: f32,
+    rng: u64,
+    queue: std::collections::VecDeque<Measurement>,
+}
+
+impl Sensor {
+    /// A perfect sensor.
+    pub fn perfect() -> Self {
+        Sensor::new(0, 0.0, 0.0, 1)
+    }
+
+    /// A sensor with `latency_ticks` of delay and the given noise, seeded.
+    pub fn new(latency_ticks: usize, position_noise: f32, velocity_noise: f32, seed: u64) -> Self {
+        Sensor { latency_ticks, position_noise, velocity_noise, rng: seed | 1, queue: Default::default() }
+    }
+
+    fn uniform(&mut self) -> f32 {
+        // xorshift64*: deterministic, good enough for sensor noise.
+        self.rng ^= self.rng >> 12;
+        self.rng ^= self.rng << 25;
+        self.rng ^= self.rng >> 27;
+        let bits = self.rng.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 40;
+        (bits as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
+    }
+
+    /// Takes the true measurement now and returns the one the controller sees.
+    pub fn observe(&mut self, truth: Measurement) -> Measurement {
+        let mut m = truth;
+        if self.position_noise > 0.0 || self.velocity_noise > 0.0 {
+            m.com.x += self.position_noise * self.uniform();
+            m.com.y += self.position_noise * self.uniform();
+            m.com.vx += self.velocity_noise * self.uniform();
+            m.com.vy += self.velocity_noise * self.uniform();
+        }
+        self.queue.push_back(m);
+        while self.queue.len() > self.latency_ticks + 1 {
+            self.queue.pop_front();
+        }
+        *self.queue.front().unwrap_or(&m)
+    }
+}
+
+/// The capture-step controller driving the world.
+#[derive(Clone, Debug)]
+pub struct CaptureStepWalker {
+    /// The footstep controller.
+    pub controller: FootstepController,
+    /// The walking command V̌.
+    pub command: Command,
+    /// The last output.
+    pub last: Option<FootstepOutput>,
+}
+
+impl CaptureStepWalker {
+    /// A walker with controller configuration `config` (closed loop forced on).
+    pub fn new(config: &FootstepConfig, command: Command) -> Result<Self, ConfigError> {
+        let mut controller = FootstepController::new(config)?;
+        controller.set_closed_loop(true);
+        Ok(CaptureStepWalker { controller, command, last: None })
+    }
+
+    /// One tick.
+    pub fn tick(&mut self, m: &Measurement) -> WorldCommand {
+        let out = self.controller.update(self.command, &m.com, m.support, m.time_since_exchange);
+        self.last = Some(out);
+        let cfg = self.controller.config();
+        let step = balance::footstep_from_amplitude(&cfg.shape(), &self.command.sanitized(), m.support, &out.amplitude);
+        WorldCommand {
+            zmp: [out.zmp.x as f64, out.zmp.y as f64],
+            step_time: out.step_time as f64,
+            footstep: [step.x as f64, step.y as f64],
+        }
+    }
+}
+
+/// The open-loop gait with a stiff ankle (see the module docs).
+#[derive(Clone, Debug)]
+pub struct OpenLoopWalker {
+    /// The footstep controller in open-loop mode (it supplies Ť and the nominal step).
+    pub controller: FootstepController,
+    /// The walking command V̌.
+    pub command: Command,
+    /// The ankle's gain on the capture-point deviation, 1.
+    pub ankle_gain: f32,
+    /// The last output.
+    pub last: Option<FootstepOutput>,
+}
+
+impl OpenLoopWalker {
+    /// The default ankle gain: the ZMP moves by twice the capture-point error, the
+    /// usual proportional capture-point law (p = ξ + k(ξ − ξ_ref) with k = 1), which
+    /// halves a divergent deviation's growth rate.
+    pub const DEFAULT_ANKLE_GAIN: f32 = 2.0;
+
+    /// An open-loop walker.
+    pub fn new(config: &FootstepConfig, command: Command, ankle_gain: f32) -> Result<Self, ConfigError> {
+        let mut controller = FootstepController::new(config)?;
+        controller.set_closed_loop(false);
+        Ok(OpenLoopWalker { controller, command, ankle_gain, last: None })
+    }
+
+    /// One tick.
+    pub fn tick(&mut self, m: &Measurement) -> WorldCommand {
+        let out = self.controller.update(self.command, &m.com, m.support, m.time_since_exchange);
+        self.last = Some(out);
+        let c = self.controller.config().pendulum_constant;
+        // Where the nominal orbit is now: the exchange state s, Ť back in time.
+        let nominal_now = lipm::predict(c, &out.nominal, &Zmp::default(), -out.nominal_step_time);
+        let com = &m.com;
+        let ex = (com.x - nominal_now.x) + (com.vx - nominal_now.vx) / c;
+        let ey = (com.y - nominal_now.y) + (com.vy - nominal_now.vy) / c;
+        WorldCommand {
+            zmp: [(self.ankle_gain * ex) as f64, (self.ankle_gain * ey) as f64],
+            step_time: out.step_time as f64,
+            footstep: [out.footstep.x as f64, out.footstep.y as f64],
+        }
+    }
+}
+
+/// Either walker, so experiments can hold both in one collection.
+#[derive(Clone, Debug)]
+pub enum Walker {
+    /// Open loop with a stiff ankle.
+    OpenLoop(OpenLoopWalker),
+    /// Capture steps.
+    CaptureStep(CaptureStepWalker),
+}
+
+impl Walker {
+    /// One tick.
+    pub fn tick(&mut self, m: &Measurement) -> WorldCommand {
+        match self {
+            Walker::OpenLoop(w) => w.tick(m),
+            Walker::CaptureStep(w) => w.tick(m),
+        }
+    }
+
+    /// The last footstep-controller output.
+    pub fn last(&self) -> Option<&FootstepOutput> {
+        match self {
+            Walker::OpenLoop(w) => w.last.as_ref(),
+            Walker::CaptureStep(w) => w.last.as_ref(),
+        }
+    }
+}
+
+/// The CoM state at the start of a nominal step on `support` under `command`: the
+/// previous step's exchange state re-expressed relative to the new foot.
+pub fn nominal_step_start(config: &FootstepConfig, command: &Command, support: Side) -> ComState {
+    let shape = config.shape();
+    let n = footstep::reference::reference_trajectory(&shape, command, support);
+    lipm::predict(config.pendulum_constant, &n.exchange_state, &Zmp::default(), -n.step_duration)
+}
