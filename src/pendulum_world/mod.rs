@@ -113,6 +113,9 @@ pub struct PendulumWorld {
     /// Time of the last support exchange within the last tick, measured back from the
     /// end of the tick (s), if one happened.
     pub last_exchange_age: Option<f64>,
+    /// The CoM state relative to the new support foot at the instant of the last
+    /// support exchange.
+    pub last_exchange_state: Option<ComState>,
     /// Set once the fall criterion held.
     pub fallen: bool,
     regions: capturability::CaptureRegions,
@@ -149,6 +152,7 @@ impl PendulumWorld {
             time: 0.0,
             steps: 0,
             last_exchange_age: None,
+            last_exchange_state: None,
             fallen: false,
             regions: capturability::CaptureRegions::new(&limits),
         }
@@ -246,6 +250,7 @@ impl PendulumWorld {
                 // After the exchange the ZMP sits at the new foot's centre until the next command.
                 zmp = self.support_foot;
                 self.last_exchange_age = Some(dt - t);
+                self.last_exchange_state = Some(self.com_in_support_frame());
             }
         }
         self.propagate(zmp, dt - now);

@@ -62,6 +62,8 @@ pub struct BalanceParams {
     pub max_step_width: f32,
     /// How S'_x is chosen.
     pub sagittal_step: SagittalStepStrategy,
+    /// Below this time left (s; the control period) Eqs. (27) and (29) give zero.
+    pub min_zmp_horizon: f32,
 }
 
 /// The cases of Eq. (28) / Fig. 10, in the crate's total order (see [`step_time`]).
@@ -134,13 +136,22 @@ pub struct BalanceOutput {
 /// (`position`, `velocity`) to `target` in `time` seconds:
 /// (x·cosh(CT) + ẋ/C·sinh(CT) − target) / (cosh(CT) − 1).
 ///
-/// The denominator is evaluated as 2·sinh²(CT/2) (no cancellation for small T). As
-/// T → 0 the offset grows without bound in the direction of the position error: the
-/// ZMP has no time to act, so the bounded value is the bound on that side. The
-/// function returns the correspondingly huge finite number (0 if there is no error),
-/// which the caller's bound turns into exactly that limit. Never NaN for finite input.
-pub fn zmp_offset_to_reach(pendulum_constant: f32, state: AxisState, target: f32, time: f32) -> f32 {
-    let u = pendulum_constant * time.max(0.0);
+/// The denominator is evaluated as 2·sinh²(CT/2) (no cancellation for small T).
+///
+/// **The T → 0 limit.** As T → 0 the denominator vanishes like C²T²/2 and the offset
+/// grows without bound in the direction of any position error, however tiny, while
+/// its effect on the end state vanishes: the ZMP has no time left to act. Within the
+/// last `min_time` seconds (one control period ρ in the controller) the offset is
+/// therefore **zero**. (Flooring T at ρ instead would be wrong: on the nominal orbit
+/// with less than ρ left the CoM would be asked to reach s later than it does, and the
+/// ZMP would saturate.) A bang-bang ZMP in the last instants of each step otherwise
+/// injects velocity errors that the sagittal loop does not damp (`docs/paper-notes.md`).
+/// Finite for finite input, never NaN.
+pub fn zmp_offset_to_reach(pendulum_constant: f32, state: AxisState, target: f32, time: f32, min_time: f32) -> f32 {
+    if !(time >= min_time) {
+        return 0.0;
+    }
+    let u = pendulum_constant * time;
     let half = math::sinh(0.5 * u);
     let denominator = (2.0 * half * half).max(1e-30);
     let numerator = state.position * math::cosh(u) + state.velocity / pendulum_constant * math::sinh(u) - target;
@@ -150,13 +161,13 @@ pub fn zmp_offset_to_reach(pendulum_constant: f32, state: AxisState, target: f32
 
 /// Eq. (27): lateral ZMP offset Z_y, bounded, that takes the CoM to s_y at Ť.
 pub fn lateral_zmp_offset(params: &BalanceParams, com: &ComState, nominal_exchange_y: f32, nominal_step_time: f32) -> f32 {
-    let z = zmp_offset_to_reach(params.shape.pendulum_constant, com.lateral(), nominal_exchange_y, nominal_step_time);
+    let z = zmp_offset_to_reach(params.shape.pendulum_constant, com.lateral(), nominal_exchange_y, nominal_step_time, params.min_zmp_horizon);
     math::clamp(z, params.zmp_bounds.y_min, params.zmp_bounds.y_max)
 }
 
 /// Eq. (29): sagittal ZMP offset Z_x, bounded, that takes the CoM to s_x at T.
 pub fn sagittal_zmp_offset(params: &BalanceParams, com: &ComState, nominal_exchange_x: f32, step_time: f32) -> f32 {
-    let z = zmp_offset_to_reach(params.shape.pendulum_constant, com.sagittal(), nominal_exchange_x, step_time);
+    let z = zmp_offset_to_reach(params.shape.pendulum_constant, com.sagittal(), nominal_exchange_x, step_time, params.min_zmp_horizon);
     math::clamp(z, params.zmp_bounds.x_min, params.zmp_bounds.x_max)
 }
 

@@ -18,6 +18,9 @@ pub struct FilterParams {
     pub step_noise_time: f32,
     /// l: latency compensated by the prediction tx, s.
     pub latency: f32,
+    /// b_min: the smallest blend factor outside the step-noise window (extension, see
+    /// [`blend_factor`]), 1.
+    pub min_blend: f32,
 }
 
 /// Eq. (25): step-noise suppression f_s = 1 − exp(−max(t_s − ε, 0)² / (2ε²)),
@@ -33,10 +36,18 @@ pub fn deviation_factor(gain: f32, measured: &ComState, model: &ComState) -> f32
     gain * measured.distance(model)
 }
 
-/// The blend factor b = f_s·f_d of Eq. (24), clamped to [0, 1] (the paper requires
-/// b ∈ [0, 1] but Eq. 26 is unbounded); NaN maps to 0 (keep the model).
-pub fn blend_factor(step_noise: f32, deviation: f32) -> f32 {
-    math::clamp(step_noise * deviation, 0.0, 1.0)
+/// The blend factor of Eq. (24): b = f_s·clamp(f_d, b_min, 1).
+///
+/// The paper writes b = f_s·f_d and requires b ∈ [0, 1]; Eq. (26) is unbounded, so f_d
+/// is clamped at 1. It is also floored at b_min: the LIPM model is unstable (its
+/// divergent component grows by e^{Cρ} per tick), so with b → 0 as mx → rx a model
+/// left to itself drifts off until the blending balances the growth, at an error of
+/// about Cρ/k (0.04 at the paper's numbers) even with perfect measurements. Any
+/// b_min > 1 − e^{−Cρ} makes the rx–mx loop contract. b_min = 0 is the printed filter.
+/// NaN maps to 0 (keep the model).
+pub fn blend_factor(step_noise: f32, deviation: f32, min_blend: f32) -> f32 {
+    let fd = if deviation.is_nan() { 0.0 } else { math::clamp(deviation, min_blend, 1.0) };
+    math::clamp(step_noise * fd, 0.0, 1.0)
 }
 
 /// Eq. (24): mx ← b·rx + (1 − b)·mx.
@@ -123,7 +134,7 @@ impl PredictiveFilter {
         }
         let fs = step_noise_suppression(self.time_since_exchange, params.step_noise_time);
         let fd = deviation_factor(params.gain, measured, &self.model);
-        let b = blend_factor(fs, fd);
+        let b = blend_factor(fs, fd, params.min_blend);
         self.model = blend(measured, &self.model, b);
         (b, false)
     }
@@ -151,7 +162,7 @@ impl PredictiveFilter {
 mod tests {
     use super::*;
 
-    const P: FilterParams = FilterParams { pendulum_constant: 1.995, gain: 0.5, step_noise_time: 0.07, latency: 0.05 };
+    const P: FilterParams = FilterParams { pendulum_constant: 1.995, gain: 0.5, step_noise_time: 0.07, latency: 0.05, min_blend: 0.05 };
 
     #[test]
     fn step_noise_suppression_rises_from_zero_to_one() {
@@ -168,10 +179,14 @@ mod tests {
 
     #[test]
     fn blend_factor_is_clamped() {
-        assert_eq!(blend_factor(1.0, 5.0), 1.0);
-        assert_eq!(blend_factor(0.5, 0.5), 0.25);
-        assert_eq!(blend_factor(f32::NAN, 1.0), 0.0);
-        assert_eq!(blend_factor(1.0, -1.0), 0.0);
+        assert_eq!(blend_factor(1.0, 5.0, 0.0), 1.0);
+        assert_eq!(blend_factor(0.5, 0.5, 0.0), 0.25);
+        assert_eq!(blend_factor(f32::NAN, 1.0, 0.0), 0.0);
+        assert_eq!(blend_factor(1.0, f32::NAN, 0.1), 0.0);
+        assert_eq!(blend_factor(1.0, -1.0, 0.0), 0.0);
+        // The floor applies outside the step-noise window only.
+        assert_eq!(blend_factor(1.0, 1e-6, 0.05), 0.05);
+        assert_eq!(blend_factor(0.0, 1e-6, 0.05), 0.0);
     }
 
     #[test]
@@ -211,6 +226,28 @@ mod tests {
             err = e;
         }
         assert!(err < 0.05, "converges: {err}");
+    }
+
+    #[test]
+    fn the_floor_keeps_an_unstable_model_on_the_measurement() {
+        // A model that is off by a tiny amount diverges with the LIPM unless blended.
+        for (min_blend, should_track) in [(0.0f32, false), (0.05, true)] {
+            let params = FilterParams { min_blend, gain: 0.5, ..P };
+            let mut f = PredictiveFilter::new();
+            let zero = Zmp::default();
+            // Truth: a pendulum passing over the base; the model starts 1 mm off.
+            let mut truth = ComState { x: -0.1, vx: 0.2005, y: 0.0, vy: 0.0 };
+            f.update(&params, &ComState { x: truth.x + 0.001, ..truth }, &zero, 0.01);
+            f.relocate(0.0, 0.0);
+            let mut worst = 0.0f32;
+            for _ in 0..150 {
+                truth = lipm::predict(1.995, &truth, &zero, 0.01);
+                let m = f.update(&params, &truth, &zero, 0.01).model;
+                worst = worst.max(m.distance(&truth));
+            }
+            let last = f.model().distance(&truth);
+            assert_eq!(last < 1e-4, should_track, "b_min={min_blend}: error {last} (worst {worst})");
+        }
     }
 
     #[test]

@@ -52,6 +52,10 @@ pub struct FootstepConfig {
     pub filter_gain: f32,
     /// ε: step-noise suppression time (Eq. 25), s.
     pub step_noise_time: f32,
+    /// b_min: floor of the deviation factor f_d in the blend b = f_s·clamp(f_d, b_min, 1)
+    /// (extension: keeps the unstable LIPM model from drifting off a noise-free
+    /// measurement; 0 gives the printed filter). See [`filter::blend_factor`].
+    pub filter_min_blend: f32,
     /// Bounds of the ZMP offset Z (support frame), m.
     pub zmp_bounds: ZmpBounds,
     /// c_x^max: sagittal CoM distance at which a step is due (Fig. 10b), m (±).
@@ -90,6 +94,7 @@ impl Default for FootstepConfig {
             latency: 0.01,
             filter_gain: 0.5,
             step_noise_time: 0.07,
+            filter_min_blend: 0.05,
             zmp_bounds: ZmpBounds { x_min: -0.06, x_max: 0.06, y_min: -0.03, y_max: 0.03 },
             sagittal_com_limit: 0.15,
             tipping_step_time: 2.0,
@@ -118,6 +123,7 @@ impl FootstepConfig {
         check::range("footstep.latency", self.latency, 0.0, 0.5)?;
         check::non_negative("footstep.filter_gain", self.filter_gain)?;
         check::range("footstep.step_noise_time", self.step_noise_time, 1e-4, 1.0)?;
+        check::range("footstep.filter_min_blend", self.filter_min_blend, 0.0, 1.0)?;
         let z = &self.zmp_bounds;
         check::range("footstep.zmp_bounds.x_min", z.x_min, -1.0, 0.0)?;
         check::range("footstep.zmp_bounds.x_max", z.x_max, 0.0, 1.0)?;
@@ -168,6 +174,7 @@ impl FootstepConfig {
             min_step_width: self.min_step_width,
             max_step_width: self.max_step_width,
             sagittal_step: self.sagittal_step,
+            min_zmp_horizon: self.control_period,
         }
     }
 
@@ -178,6 +185,7 @@ impl FootstepConfig {
             gain: self.filter_gain,
             step_noise_time: self.step_noise_time,
             latency: self.latency,
+            min_blend: self.filter_min_blend,
         }
     }
 
