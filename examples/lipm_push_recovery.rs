@@ -1,15 +1,20 @@
 //! Push recovery in the pendulum world: open loop vs capture steps vs the
 //! capturability bound. Prints a table, then one JSON object as its last line.
 //!
-//! `cargo run --release --example lipm_push_recovery [-- --deadbeat] [--phases N] [--foot L,W]`
+//! `cargo run --release --example lipm_push_recovery [-- --deadbeat] [--no-tipping-guard] [--phases N] [--foot L,W]`
 use capture_step::pendulum_world::experiment::{Direction, Experiment};
 use capture_step_core::footstep::{FootstepConfig, SagittalStepStrategy};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let mut config = FootstepConfig::default();
-    // The pendulum world measures the CoM state exactly and without delay.
-    config.latency = 0.0;
+    // The pendulum world measures the CoM state exactly and without delay: l = 0.
+    let mut config = FootstepConfig {
+        latency: 0.0,
+        ..FootstepConfig::default()
+    };
+    if args.iter().any(|a| a == "--no-tipping-guard") {
+        config.lateral_tipping_guard = false;
+    }
     if args.iter().any(|a| a == "--deadbeat") {
         config.sagittal_step = SagittalStepStrategy::NextStepDeadbeat;
     }
@@ -21,7 +26,9 @@ fn main() {
     }
     if let Some(i) = args.iter().position(|a| a == "--foot") {
         // Half-length,half-width of the world's foot (m), e.g. `--foot 0.10,0.05`.
-        let parsed: Option<Vec<f64>> = args.get(i + 1).map(|s| s.split(',').filter_map(|v| v.parse().ok()).collect());
+        let parsed: Option<Vec<f64>> = args
+            .get(i + 1)
+            .map(|s| s.split(',').filter_map(|v| v.parse().ok()).collect());
         match parsed.as_deref() {
             Some([l, w]) if *l > 0.0 && *w > 0.0 => {
                 experiment.limits.foot_half_length = *l;
@@ -51,7 +58,10 @@ fn main() {
             std::process::exit(2);
         }
     };
-    println!("{:<10} {:>10} {:>13} {:>15} {:>8} {:>8}", "direction", "open_loop", "capture_step", "capturability", "CS/OL", "CS/cap");
+    println!(
+        "{:<10} {:>10} {:>13} {:>15} {:>8} {:>8}",
+        "direction", "open_loop", "capture_step", "capturability", "CS/OL", "CS/cap"
+    );
     for d in Direction::ALL {
         let r = report.get(d);
         println!(

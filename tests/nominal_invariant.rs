@@ -1,14 +1,22 @@
 //! The nominal invariant: undisturbed, the closed loop hands back the open-loop gait —
 //! A = V̌ and T = Ť — and stays there for 1000 steps without drift.
 
+use capture_step::pendulum_world::WorldLimits;
 use capture_step::pendulum_world::experiment::{Simulation, WalkerKind};
 use capture_step::pendulum_world::walkers::Sensor;
-use capture_step::pendulum_world::WorldLimits;
 use capture_step_core::footstep::{Command, FootstepConfig, SagittalStepStrategy};
 
 fn check(config: &FootstepConfig, command: Command) {
     let limits = WorldLimits::matching(config);
-    let mut sim = Simulation::new(WalkerKind::CaptureStep, config, limits, command, Sensor::perfect(), 2.0).unwrap();
+    let mut sim = Simulation::new(
+        WalkerKind::CaptureStep,
+        config,
+        limits,
+        command,
+        Sensor::perfect(),
+        2.0,
+    )
+    .unwrap();
     // Settle: 20 steps (the world starts on the nominal orbit; this proves it stays).
     while sim.world.steps < 20 {
         sim.tick(None);
@@ -37,7 +45,10 @@ fn check(config: &FootstepConfig, command: Command) {
     let late_index = exchange_positions.len() - 1 - ((exchange_positions.len() - 1 - 10) % 2);
     let (early, late) = (exchange_positions[10], exchange_positions[late_index]);
     let drift = early.distance(&late);
-    assert!(drift < 1e-3, "{command:?}: exchange state drifted by {drift}");
+    assert!(
+        drift < 1e-3,
+        "{command:?}: exchange state drifted by {drift}"
+    );
 }
 
 fn grid() -> Vec<Command> {
@@ -55,7 +66,10 @@ fn grid() -> Vec<Command> {
 
 #[test]
 fn nominal_invariant_over_a_command_grid() {
-    let config = FootstepConfig { latency: 0.0, ..FootstepConfig::default() };
+    let config = FootstepConfig {
+        latency: 0.0,
+        ..FootstepConfig::default()
+    };
     for command in grid() {
         check(&config, command);
     }
@@ -64,8 +78,17 @@ fn nominal_invariant_over_a_command_grid() {
 #[test]
 fn nominal_invariant_with_the_deadbeat_option() {
     // The sagittal extension is identical to Eq. (30) on the nominal orbit.
-    let config = FootstepConfig { latency: 0.0, sagittal_step: SagittalStepStrategy::NextStepDeadbeat, ..FootstepConfig::default() };
-    for command in [Command::new(1.0, 1.0, 0.0), Command::new(-1.0, -0.5, 1.0), Command::new(0.0, 0.0, 0.0), Command::new(0.5, -1.0, -1.0)] {
+    let config = FootstepConfig {
+        latency: 0.0,
+        sagittal_step: SagittalStepStrategy::NextStepDeadbeat,
+        ..FootstepConfig::default()
+    };
+    for command in [
+        Command::new(1.0, 1.0, 0.0),
+        Command::new(-1.0, -0.5, 1.0),
+        Command::new(0.0, 0.0, 0.0),
+        Command::new(0.5, -1.0, -1.0),
+    ] {
         check(&config, command);
     }
 }

@@ -50,7 +50,11 @@ pub struct ConfigError {
 
 impl fmt::Display for ConfigError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "invalid configuration parameter `{}` = {}: ", self.parameter, self.value)?;
+        write!(
+            f,
+            "invalid configuration parameter `{}` = {}: ",
+            self.parameter, self.value
+        )?;
         match self.reason {
             ConfigErrorReason::NotFinite => write!(f, "must be a finite number"),
             ConfigErrorReason::NotPositive => write!(f, "must be greater than zero"),
@@ -74,7 +78,11 @@ pub(crate) mod check {
     use super::{ConfigError, ConfigErrorReason};
 
     fn err(parameter: &'static str, value: f32, reason: ConfigErrorReason) -> ConfigError {
-        ConfigError { parameter, value, reason }
+        ConfigError {
+            parameter,
+            value,
+            reason,
+        }
     }
 
     /// Finite.
@@ -107,12 +115,21 @@ pub(crate) mod check {
     }
 
     /// Finite and within `[min, max]`.
-    pub fn range(parameter: &'static str, value: f32, min: f32, max: f32) -> Result<f32, ConfigError> {
+    pub fn range(
+        parameter: &'static str,
+        value: f32,
+        min: f32,
+        max: f32,
+    ) -> Result<f32, ConfigError> {
         finite(parameter, value)?;
         if value >= min && value <= max {
             Ok(value)
         } else {
-            Err(err(parameter, value, ConfigErrorReason::OutOfRange { min, max }))
+            Err(err(
+                parameter,
+                value,
+                ConfigErrorReason::OutOfRange { min, max },
+            ))
         }
     }
 
@@ -126,7 +143,11 @@ pub(crate) mod check {
         if value > other_value {
             Ok(value)
         } else {
-            Err(err(parameter, value, ConfigErrorReason::MustExceed { other }))
+            Err(err(
+                parameter,
+                value,
+                ConfigErrorReason::MustExceed { other },
+            ))
         }
     }
 
@@ -140,7 +161,11 @@ pub(crate) mod check {
         if value <= other_value {
             Ok(value)
         } else {
-            Err(err(parameter, value, ConfigErrorReason::MustNotExceed { other }))
+            Err(err(
+                parameter,
+                value,
+                ConfigErrorReason::MustNotExceed { other },
+            ))
         }
     }
 

@@ -7,7 +7,8 @@
 //! and the right side alike (not mirrored). So, from the zero pose:
 //! - positive hip/ankle **roll** moves the foot to the **left** (+y),
 //! - positive hip **pitch** moves the foot **backward** (−x); a positive **knee** angle
-//!   bends the shank backward (the human knee); positive ankle pitch tilts the toes up,
+//!   bends the shank backward (the human knee); positive ankle pitch tilts the toes
+//!   **down** (a right-hand rotation about +y turns +x towards −z),
 //! - positive hip **yaw** turns the toes to the **left**.
 //! - Arms: positive shoulder pitch swings the hand backward, positive shoulder roll
 //!   moves it to the left, positive elbow bends the forearm backward (raising it forward
@@ -20,13 +21,14 @@
 //! in its hardware binding, not here.
 
 /// The sign λ of a side: −1 for the left, +1 for the right (paper, Section 3).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Side {
     /// Left side, λ = −1.
     Left,
-    /// Right side, λ = +1.
+    /// Right side, λ = +1 (the default).
+    #[default]
     Right,
 }
 
@@ -52,7 +54,11 @@ impl Side {
     /// The side whose sign is `lambda`'s sign (`Right` for +0 and NaN).
     #[inline]
     pub fn from_sign(lambda: f32) -> Side {
-        if lambda < 0.0 { Side::Left } else { Side::Right }
+        if lambda < 0.0 {
+            Side::Left
+        } else {
+            Side::Right
+        }
     }
 }
 
@@ -163,14 +169,17 @@ impl<T> JointArray<T> {
 impl<T> core::ops::Index<JointId> for JointArray<T> {
     type Output = T;
     #[inline]
+    // `joint.index()` < JOINT_COUNT for every variant (the enum's discriminants are
+    // 0..JOINT_COUNT, checked by a test), so this index cannot panic.
+    #[allow(clippy::indexing_slicing)]
     fn index(&self, joint: JointId) -> &T {
-        // `joint as usize` < JOINT_COUNT by construction of the enum: cannot panic.
         &self.0[joint.index()]
     }
 }
 
 impl<T> core::ops::IndexMut<JointId> for JointArray<T> {
     #[inline]
+    #[allow(clippy::indexing_slicing)] // see `index`
     fn index_mut(&mut self, joint: JointId) -> &mut T {
         &mut self.0[joint.index()]
     }
@@ -211,8 +220,22 @@ impl JointArray<f32> {
     pub fn leg(&self, side: Side) -> LegJoints {
         use JointId::*;
         let [y, r, p, k, ap, ar] = match side {
-            Side::Left => [LeftHipYaw, LeftHipRoll, LeftHipPitch, LeftKnee, LeftAnklePitch, LeftAnkleRoll],
-            Side::Right => [RightHipYaw, RightHipRoll, RightHipPitch, RightKnee, RightAnklePitch, RightAnkleRoll],
+            Side::Left => [
+                LeftHipYaw,
+                LeftHipRoll,
+                LeftHipPitch,
+                LeftKnee,
+                LeftAnklePitch,
+                LeftAnkleRoll,
+            ],
+            Side::Right => [
+                RightHipYaw,
+                RightHipRoll,
+                RightHipPitch,
+                RightKnee,
+                RightAnklePitch,
+                RightAnkleRoll,
+            ],
         };
         LegJoints {
             hip_yaw: self[y],
@@ -228,8 +251,22 @@ impl JointArray<f32> {
     pub fn set_leg(&mut self, side: Side, leg: LegJoints) {
         use JointId::*;
         let [y, r, p, k, ap, ar] = match side {
-            Side::Left => [LeftHipYaw, LeftHipRoll, LeftHipPitch, LeftKnee, LeftAnklePitch, LeftAnkleRoll],
-            Side::Right => [RightHipYaw, RightHipRoll, RightHipPitch, RightKnee, RightAnklePitch, RightAnkleRoll],
+            Side::Left => [
+                LeftHipYaw,
+                LeftHipRoll,
+                LeftHipPitch,
+                LeftKnee,
+                LeftAnklePitch,
+                LeftAnkleRoll,
+            ],
+            Side::Right => [
+                RightHipYaw,
+                RightHipRoll,
+                RightHipPitch,
+                RightKnee,
+                RightAnklePitch,
+                RightAnkleRoll,
+            ],
         };
         self[y] = leg.hip_yaw;
         self[r] = leg.hip_roll;
@@ -246,7 +283,11 @@ impl JointArray<f32> {
             Side::Left => [LeftShoulderPitch, LeftShoulderRoll, LeftElbow],
             Side::Right => [RightShoulderPitch, RightShoulderRoll, RightElbow],
         };
-        ArmJoints { shoulder_pitch: self[p], shoulder_roll: self[r], elbow: self[e] }
+        ArmJoints {
+            shoulder_pitch: self[p],
+            shoulder_roll: self[r],
+            elbow: self[e],
+        }
     }
 
     /// Writes the arm joints of `side`.
@@ -283,12 +324,23 @@ mod tests {
     #[test]
     fn leg_and_arm_round_trip() {
         let mut q = JointArray::splat(0.0f32);
-        let leg = LegJoints { hip_yaw: 1.0, hip_roll: 2.0, hip_pitch: 3.0, knee: 4.0, ankle_pitch: 5.0, ankle_roll: 6.0 };
+        let leg = LegJoints {
+            hip_yaw: 1.0,
+            hip_roll: 2.0,
+            hip_pitch: 3.0,
+            knee: 4.0,
+            ankle_pitch: 5.0,
+            ankle_roll: 6.0,
+        };
         q.set_leg(Side::Right, leg);
         assert_eq!(q.leg(Side::Right), leg);
         assert_eq!(q.leg(Side::Left), LegJoints::default());
         assert_eq!(q[JointId::RightKnee], 4.0);
-        let arm = ArmJoints { shoulder_pitch: 0.1, shoulder_roll: 0.2, elbow: 0.3 };
+        let arm = ArmJoints {
+            shoulder_pitch: 0.1,
+            shoulder_roll: 0.2,
+            elbow: 0.3,
+        };
         q.set_arm(Side::Left, arm);
         assert_eq!(q.arm(Side::Left), arm);
         assert_eq!(q[JointId::LeftElbow], 0.3);

@@ -87,7 +87,11 @@ pub fn abs(x: f32) -> f32 {
 /// (if not, returns `lo`). Never panics, unlike `f32::clamp`.
 #[inline]
 pub fn clamp(x: f32, lo: f32, hi: f32) -> f32 {
-    if x >= hi && lo <= hi {
+    if lo.is_nan() || hi.is_nan() || lo > hi {
+        // (Fixed: with `lo > hi` this used to return `x`.)
+        return lo;
+    }
+    if x >= hi {
         hi
     } else if x >= lo {
         x
@@ -132,7 +136,7 @@ fn cos_poly(x: f32) -> f32 {
 /// Deterministic `f32` kernel (see the module docs); NaN in, NaN out.
 pub fn sin_cos(x: f32) -> (f32, f32) {
     let ax = abs(x);
-    if !(ax <= REDUCTION_LIMIT) {
+    if ax.is_nan() || ax > REDUCTION_LIMIT {
         return (libm::sinf(x), libm::cosf(x));
     }
     // Octant index, rounded up to even: j ∈ {0, 2, 4, …}; the quadrant is j/2.
@@ -177,7 +181,22 @@ pub fn wrap_angle(x: f32) -> f32 {
     if a > PI {
         a -= two_pi;
     }
-    a
+    if a > -PI && a <= PI {
+        a
+    } else {
+        // Huge |x| (beyond ~1e7 the product above loses the remainder entirely): fall
+        // back to the exact f32 remainder so the result is at least in range.
+        // (Fixed: `wrap_angle(1e30)` used to return 7.6e22.)
+        let r = libm::fmodf(x, two_pi);
+        let r = if r > PI {
+            r - two_pi
+        } else if r <= -PI {
+            r + two_pi
+        } else {
+            r
+        };
+        clamp(r, -PI, PI)
+    }
 }
 
 #[cfg(test)]
@@ -230,5 +249,16 @@ mod tests {
             assert!((sin(w) - sin(x)).abs() < 2e-4);
         }
         assert_eq!(wrap_angle(f32::NAN), 0.0);
+        for &x in &[1.0e30f32, -1.0e30, 3.0e38, -3.0e38, 1.0e8, -7.0e20] {
+            let w = wrap_angle(x);
+            assert!(w > -PI - 1e-6 && w <= PI + 1e-6, "{x} -> {w}");
+        }
+    }
+
+    #[test]
+    fn clamp_with_inverted_bounds_returns_lo() {
+        assert_eq!(clamp(5.0, 2.0, 1.0), 2.0);
+        assert_eq!(clamp(-5.0, 2.0, 1.0), 2.0);
+        assert_eq!(clamp(1.5, 2.0, 1.0), 2.0);
     }
 }

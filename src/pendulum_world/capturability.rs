@@ -7,11 +7,11 @@
 //! is *0-step capturable* if |ξ| ≤ r. It is *N-step capturable* if, stepping no earlier
 //! than the first-step delay t₁ (and every later step no earlier than the minimum step
 //! duration after the one before), some footstep within the limits puts ξ into the
-//! (N−1)-step region of the new foot. Koolen et al. derive d_N = (d_{N−1} + ℓ − r)e^{−CΔt}
-//! + r for a symmetric circle of step length ℓ; here the step set is an interval per
-//! axis and side (sagittal: [−ℓ, ℓ]; lateral: the new foot on the CoM side of the old one,
-//! at a width in [w_min, w_max], so the regions alternate between the feet), and the
-//! recursion is the interval version of the same formula:
+//! (N−1)-step region of the new foot. Koolen et al. derive
+//! d_N = (d_{N−1} + ℓ − r)·e^{−CΔt} + r for a symmetric circle of step length ℓ; here the
+//! step set is an interval per axis and side (sagittal: [−ℓ, ℓ]; lateral: the new foot on
+//! the CoM side of the old one, at a width in [w_min, w_max], so the regions alternate
+//! between the feet), and the recursion is the interval version of the same formula:
 //!
 //! with e = e^{Ct}, the capture point reachable at time t from ξ spans
 //! [r + (ξ − r)e, −r + (ξ + r)e]; it meets a target interval [L, H] iff
@@ -61,7 +61,10 @@ pub struct AxisModel {
 impl AxisModel {
     /// The sagittal axis of `limits`.
     pub fn sagittal(limits: &WorldLimits) -> Self {
-        let step = Interval { lo: -limits.max_sagittal_step, hi: limits.max_sagittal_step };
+        let step = Interval {
+            lo: -limits.max_sagittal_step,
+            hi: limits.max_sagittal_step,
+        };
         AxisModel {
             pendulum_constant: limits.pendulum_constant,
             zmp_half_range: limits.foot_half_length,
@@ -76,8 +79,14 @@ impl AxisModel {
         AxisModel {
             pendulum_constant: limits.pendulum_constant,
             zmp_half_range: limits.foot_half_width,
-            step_on_right_support: Interval { lo: limits.min_step_width, hi: limits.max_step_width },
-            step_on_left_support: Interval { lo: -limits.max_step_width, hi: -limits.min_step_width },
+            step_on_right_support: Interval {
+                lo: limits.min_step_width,
+                hi: limits.max_step_width,
+            },
+            step_on_left_support: Interval {
+                lo: -limits.max_step_width,
+                hi: -limits.min_step_width,
+            },
             min_step_duration: limits.min_step_duration,
         }
     }
@@ -91,16 +100,30 @@ impl AxisModel {
 
     /// The region capturable with one more step taken no earlier than `first_step_delay`
     /// from support `support`, given the region `next` of the following support foot.
-    pub fn one_step_region(&self, support: Side, first_step_delay: f64, next: Interval) -> Interval {
+    pub fn one_step_region(
+        &self,
+        support: Side,
+        first_step_delay: f64,
+        next: Interval,
+    ) -> Interval {
         let r = self.zmp_half_range;
         let steps = self.steps(support);
-        let target = Interval { lo: steps.lo + next.lo, hi: steps.hi + next.hi };
-        let e = (self.pendulum_constant * first_step_delay.max(0.0)).exp();
-        let reach = Interval { lo: -r + (target.lo + r) / e, hi: r + (target.hi - r) / e };
+        let target = Interval {
+            lo: steps.lo + next.lo,
+            hi: steps.hi + next.hi,
+        };
+        let e = libm::exp(self.pendulum_constant * first_step_delay.max(0.0));
+        let reach = Interval {
+            lo: -r + (target.lo + r) / e,
+            hi: r + (target.hi - r) / e,
+        };
         if reach.lo > reach.hi {
             return Interval { lo: -r, hi: r };
         }
-        Interval { lo: reach.lo.min(-r), hi: reach.hi.max(r) }
+        Interval {
+            lo: reach.lo.min(-r),
+            hi: reach.hi.max(r),
+        }
     }
 
     /// The N-step regions for both supports, with every step at the minimum duration
@@ -161,14 +184,24 @@ impl CaptureRegions {
     pub fn regions(&self, support: Side, first_step_delay: f64) -> [Interval; 2] {
         let next = support.other();
         [
-            self.sagittal.one_step_region(support, first_step_delay, tail(&self.sagittal_tail, next)),
-            self.lateral.one_step_region(support, first_step_delay, tail(&self.lateral_tail, next)),
+            self.sagittal.one_step_region(
+                support,
+                first_step_delay,
+                tail(&self.sagittal_tail, next),
+            ),
+            self.lateral
+                .one_step_region(support, first_step_delay, tail(&self.lateral_tail, next)),
         ]
     }
 
     /// Whether the capture point `capture_point` (relative to the support foot, m) is
     /// ∞-step capturable in both axes.
-    pub fn capturable(&self, capture_point: [f64; 2], support: Side, first_step_delay: f64) -> bool {
+    pub fn capturable(
+        &self,
+        capture_point: [f64; 2],
+        support: Side,
+        first_step_delay: f64,
+    ) -> bool {
         let [sag, lat] = self.regions(support, first_step_delay);
         sag.contains(capture_point[0]) && lat.contains(capture_point[1])
     }
@@ -183,12 +216,20 @@ mod tests {
         // d_N = (d_{N-1} + l - r) e^{-CΔt} + r, d_0 = r.
         let limits = WorldLimits::reference();
         let axis = AxisModel::sagittal(&limits);
-        let (r, l, c, dt) = (axis.zmp_half_range, limits.max_sagittal_step, limits.pendulum_constant, limits.min_step_duration);
+        let (r, l, c, dt) = (
+            axis.zmp_half_range,
+            limits.max_sagittal_step,
+            limits.pendulum_constant,
+            limits.min_step_duration,
+        );
         let mut d = r;
         for n in 1..10 {
-            d = (d + l - r) * (-c * dt).exp() + r;
+            d = (d + l - r) * libm::exp(-c * dt) + r;
             let [right, left] = axis.n_step_regions(n);
-            assert!((right.hi - d).abs() < 1e-12 && (right.lo + d).abs() < 1e-12, "n={n}");
+            assert!(
+                (right.hi - d).abs() < 1e-12 && (right.lo + d).abs() < 1e-12,
+                "n={n}"
+            );
             assert_eq!(right, left);
         }
     }
@@ -203,7 +244,7 @@ mod tests {
         let zero = Interval { lo: -r, hi: r };
         let t1 = 0.2;
         let region = axis.one_step_region(Side::Right, t1, zero);
-        let e = (limits.pendulum_constant * t1).exp();
+        let e = libm::exp(limits.pendulum_constant * t1);
         for (xi, ok) in [(region.hi - 1e-4, true), (region.hi + 1e-4, false)] {
             // Best effort: ZMP at the far edge (+r), then step as far as allowed.
             let xi_at_step = r + (xi - r) * e;
@@ -224,8 +265,12 @@ mod tests {
         assert!(right.hi > -right.lo);
         // The nominal in-place exchange state (δ, moving outward) is capturable.
         let cfg = capture_step_core::footstep::FootstepConfig::default();
-        let (c, a, d) = (cfg.pendulum_constant as f64, cfg.lateral_apex_distance as f64, cfg.min_lateral_exchange as f64);
-        let xi = d + (d * d - a * a).sqrt();
+        let (c, a, d) = (
+            cfg.pendulum_constant as f64,
+            cfg.lateral_apex_distance as f64,
+            cfg.min_lateral_exchange as f64,
+        );
+        let xi = d + libm::sqrt(d * d - a * a);
         let _ = c;
         assert!(right.contains(xi));
     }

@@ -5,9 +5,9 @@
 use super::capturability::CaptureRegions;
 use super::walkers::{self, CaptureStepWalker, Measurement, OpenLoopWalker, Sensor, Walker};
 use super::{PendulumWorld, Push, TickReport, WorldLimits};
-use capture_step_core::footstep::{reference, Command, FootstepConfig};
-use capture_step_core::joints::Side;
 use capture_step_core::ConfigError;
+use capture_step_core::footstep::{Command, FootstepConfig, reference};
+use capture_step_core::joints::Side;
 
 /// A push direction.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -24,7 +24,12 @@ pub enum Direction {
 
 impl Direction {
     /// All four, in report order.
-    pub const ALL: [Direction; 4] = [Direction::Forward, Direction::Backward, Direction::Left, Direction::Right];
+    pub const ALL: [Direction; 4] = [
+        Direction::Forward,
+        Direction::Backward,
+        Direction::Left,
+        Direction::Right,
+    ];
 
     /// The unit vector (x, y).
     pub fn unit(self) -> [f64; 2] {
@@ -72,10 +77,21 @@ pub struct Simulation {
 
 impl Simulation {
     /// A simulation starting at the nominal start of a step on the right foot.
-    pub fn new(kind: WalkerKind, config: &FootstepConfig, limits: WorldLimits, command: Command, sensor: Sensor, ankle_gain: f32) -> Result<Self, ConfigError> {
+    pub fn new(
+        kind: WalkerKind,
+        config: &FootstepConfig,
+        limits: WorldLimits,
+        command: Command,
+        sensor: Sensor,
+        ankle_gain: f32,
+    ) -> Result<Self, ConfigError> {
         let walker = match kind {
-            WalkerKind::OpenLoop => Walker::OpenLoop(OpenLoopWalker::new(config, command, ankle_gain)?),
-            WalkerKind::CaptureStep => Walker::CaptureStep(CaptureStepWalker::new(config, command)?),
+            WalkerKind::OpenLoop => {
+                Walker::OpenLoop(OpenLoopWalker::new(config, command, ankle_gain)?)
+            }
+            WalkerKind::CaptureStep => {
+                Walker::CaptureStep(CaptureStepWalker::new(config, command)?)
+            }
         };
         let start = walkers::nominal_step_start(config, &command.sanitized(), Side::Right);
         Ok(Simulation {
@@ -92,7 +108,11 @@ impl Simulation {
         let truth = Measurement {
             com: self.world.com_in_support_frame(),
             support: self.world.support,
-            time_since_exchange: if self.exchanged_last_tick { self.world.last_exchange_age.map(|t| t as f32) } else { None },
+            time_since_exchange: if self.exchanged_last_tick {
+                self.world.last_exchange_age.map(|t| t as f32)
+            } else {
+                None
+            },
         };
         self.sensor.observe(truth)
     }
@@ -176,7 +196,8 @@ impl Experiment {
     pub fn cycle_duration(&self) -> f64 {
         let shape = self.config.shape();
         let cmd = self.command.sanitized();
-        (reference::nominal_step_duration(&shape, &cmd, Side::Left) + reference::nominal_step_duration(&shape, &cmd, Side::Right)) as f64
+        (reference::nominal_step_duration(&shape, &cmd, Side::Left)
+            + reference::nominal_step_duration(&shape, &cmd, Side::Right)) as f64
     }
 
     /// The push phases: times into the push window (one gait cycle), s.
@@ -188,7 +209,14 @@ impl Experiment {
 
     /// One snapshot per tick over the push window, after settling.
     pub fn snapshots(&self, kind: WalkerKind) -> Result<Vec<Simulation>, ConfigError> {
-        let mut sim = Simulation::new(kind, &self.config, self.limits, self.command, self.sensor.clone(), self.ankle_gain)?;
+        let mut sim = Simulation::new(
+            kind,
+            &self.config,
+            self.limits,
+            self.command,
+            self.sensor.clone(),
+            self.ankle_gain,
+        )?;
         let dt = sim.dt;
         let settle_ticks = (self.settle_time / dt).round() as usize;
         for _ in 0..settle_ticks {
@@ -205,8 +233,16 @@ impl Experiment {
 
     /// Whether `snapshot`, pushed by `magnitude` m/s in `direction` at `phase` s into the
     /// window, walks for the horizon without falling.
-    pub fn survives(&self, snapshots: &[Simulation], phase: f64, direction: Direction, magnitude: f64) -> bool {
-        let Some(first) = snapshots.first() else { return false };
+    pub fn survives(
+        &self,
+        snapshots: &[Simulation],
+        phase: f64,
+        direction: Direction,
+        magnitude: f64,
+    ) -> bool {
+        let Some(first) = snapshots.first() else {
+            return false;
+        };
         let dt = first.dt;
         let index = ((phase / dt).floor() as usize).min(snapshots.len() - 1);
         let mut sim = snapshots[index].clone();
@@ -214,7 +250,10 @@ impl Experiment {
             return false;
         }
         let u = direction.unit();
-        let push = Push { offset: (phase - index as f64 * dt).clamp(0.0, dt), delta_velocity: [u[0] * magnitude, u[1] * magnitude] };
+        let push = Push {
+            offset: (phase - index as f64 * dt).clamp(0.0, dt),
+            delta_velocity: [u[0] * magnitude, u[1] * magnitude],
+        };
         sim.tick(Some(push));
         let ticks = (self.horizon / dt).round() as usize;
         for _ in 0..ticks {
@@ -227,8 +266,15 @@ impl Experiment {
     }
 
     /// The fraction of phases that survive a push.
-    pub fn survival_fraction(&self, snapshots: &[Simulation], phases: &[f64], direction: Direction, magnitude: f64) -> f64 {
-        let allowed_failures = ((1.0 - self.required_fraction) * phases.len() as f64).floor() as usize;
+    pub fn survival_fraction(
+        &self,
+        snapshots: &[Simulation],
+        phases: &[f64],
+        direction: Direction,
+        magnitude: f64,
+    ) -> f64 {
+        let allowed_failures =
+            ((1.0 - self.required_fraction) * phases.len() as f64).floor() as usize;
         let mut failures = 0;
         for (i, &p) in phases.iter().enumerate() {
             if !self.survives(snapshots, p, direction, magnitude) {
@@ -244,7 +290,11 @@ impl Experiment {
 
     /// The largest push on the grid survived at the required fraction of phases. The
     /// search walks up the grid and stops after five failing grid points in a row.
-    pub fn largest_survived(&self, kind: WalkerKind, direction: Direction) -> Result<f64, ConfigError> {
+    pub fn largest_survived(
+        &self,
+        kind: WalkerKind,
+        direction: Direction,
+    ) -> Result<f64, ConfigError> {
         let snapshots = self.snapshots(kind)?;
         let phases = self.push_phases();
         let mut best = 0.0;
@@ -252,7 +302,9 @@ impl Experiment {
         let mut k = 1;
         while k as f64 * self.grid_step <= self.max_push + 1e-9 {
             let magnitude = k as f64 * self.grid_step;
-            if self.survival_fraction(&snapshots, &phases, direction, magnitude) >= self.required_fraction {
+            if self.survival_fraction(&snapshots, &phases, direction, magnitude)
+                >= self.required_fraction
+            {
                 best = magnitude;
                 failing_in_a_row = 0;
             } else {
@@ -285,7 +337,13 @@ impl Experiment {
             let xi = w.capture_point();
             let delay = (self.limits.min_step_duration - w.time_in_step).max(0.0);
             let u = direction.unit();
-            let ok = |mag: f64| regions.capturable([xi[0] + u[0] * mag / c, xi[1] + u[1] * mag / c], w.support, delay);
+            let ok = |mag: f64| {
+                regions.capturable(
+                    [xi[0] + u[0] * mag / c, xi[1] + u[1] * mag / c],
+                    w.support,
+                    delay,
+                )
+            };
             let (mut lo, mut hi) = (0.0, 20.0);
             if !ok(lo) {
                 out.push(0.0);
@@ -306,30 +364,44 @@ impl Experiment {
         let mut per_phase = self.capturable_push_per_phase(direction)?;
         per_phase.sort_by(|a, b| b.total_cmp(a));
         let needed = (self.required_fraction * per_phase.len() as f64).ceil() as usize;
-        let value = per_phase.get(needed.saturating_sub(1)).copied().unwrap_or(0.0);
+        let value = per_phase
+            .get(needed.saturating_sub(1))
+            .copied()
+            .unwrap_or(0.0);
         Ok((value / self.grid_step + 1e-9).floor() * self.grid_step)
     }
 
     /// Runs everything, in parallel over the directions and walkers.
     pub fn run(&self) -> Result<Report, ConfigError> {
-        let results: Vec<Result<(Direction, DirectionResult), ConfigError>> = std::thread::scope(|s| {
-            let handles: Vec<_> = Direction::ALL
-                .iter()
-                .map(|&d| {
-                    s.spawn(move || -> Result<(Direction, DirectionResult), ConfigError> {
-                        Ok((
-                            d,
-                            DirectionResult {
-                                open_loop: self.largest_survived(WalkerKind::OpenLoop, d)?,
-                                capture_step: self.largest_survived(WalkerKind::CaptureStep, d)?,
-                                capturability_limit: self.capturability_limit(d)?,
+        let results: Vec<Result<(Direction, DirectionResult), ConfigError>> =
+            std::thread::scope(|s| {
+                let handles: Vec<_> = Direction::ALL
+                    .iter()
+                    .map(|&d| {
+                        s.spawn(
+                            move || -> Result<(Direction, DirectionResult), ConfigError> {
+                                Ok((
+                                    d,
+                                    DirectionResult {
+                                        open_loop: self
+                                            .largest_survived(WalkerKind::OpenLoop, d)?,
+                                        capture_step: self
+                                            .largest_survived(WalkerKind::CaptureStep, d)?,
+                                        capturability_limit: self.capturability_limit(d)?,
+                                    },
+                                ))
                             },
-                        ))
+                        )
                     })
-                })
-                .collect();
-            handles.into_iter().map(|h| h.join().unwrap_or_else(|_| panic!("experiment thread panicked"))).collect()
-        });
+                    .collect();
+                handles
+                    .into_iter()
+                    .map(|h| {
+                        h.join()
+                            .unwrap_or_else(|_| panic!("experiment thread panicked"))
+                    })
+                    .collect()
+            });
         let mut report = Report::default();
         for r in results {
             let (d, v) = r?;

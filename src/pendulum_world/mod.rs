@@ -133,9 +133,12 @@ pub struct TickReport {
 }
 
 fn propagate_axis(c: f64, position: f64, velocity: f64, pivot: f64, t: f64) -> (f64, f64) {
-    let (ch, sh) = ((c * t).cosh(), (c * t).sinh());
+    let (ch, sh) = (libm::cosh(c * t), libm::sinh(c * t));
     let p = position - pivot;
-    (p * ch + velocity / c * sh + pivot, p * c * sh + velocity * ch)
+    (
+        p * ch + velocity / c * sh + pivot,
+        p * c * sh + velocity * ch,
+    )
 }
 
 impl PendulumWorld {
@@ -182,8 +185,14 @@ impl PendulumWorld {
             return;
         }
         let c = self.limits.pendulum_constant;
-        for axis in 0..2 {
-            let (p, v) = propagate_axis(c, self.com_position[axis], self.com_velocity[axis], zmp_world[axis], t);
+        for axis in [0, 1] {
+            let (p, v) = propagate_axis(
+                c,
+                self.com_position[axis],
+                self.com_velocity[axis],
+                zmp_world[axis],
+                t,
+            );
             self.com_position[axis] = p;
             self.com_velocity[axis] = v;
         }
@@ -193,8 +202,16 @@ impl PendulumWorld {
 
     fn clipped_zmp(&self, offset: [f64; 2]) -> [f64; 2] {
         let l = &self.limits;
-        let ox = if offset[0].is_finite() { offset[0].clamp(-l.foot_half_length, l.foot_half_length) } else { 0.0 };
-        let oy = if offset[1].is_finite() { offset[1].clamp(-l.foot_half_width, l.foot_half_width) } else { 0.0 };
+        let ox = if offset[0].is_finite() {
+            offset[0].clamp(-l.foot_half_length, l.foot_half_length)
+        } else {
+            0.0
+        };
+        let oy = if offset[1].is_finite() {
+            offset[1].clamp(-l.foot_half_width, l.foot_half_width)
+        } else {
+            0.0
+        };
         [self.support_foot[0] + ox, self.support_foot[1] + oy]
     }
 
@@ -203,8 +220,22 @@ impl PendulumWorld {
     fn exchange(&mut self, footstep: [f64; 2]) -> bool {
         let l = self.limits;
         let lambda = self.support.sign() as f64;
-        let fs = [if footstep[0].is_finite() { footstep[0] } else { 0.0 }, if footstep[1].is_finite() { footstep[1] } else { lambda * l.min_step_width }];
-        let wanted = [self.com_position[0] + fs[0] - self.support_foot[0], self.com_position[1] + fs[1] - self.support_foot[1]];
+        let fs = [
+            if footstep[0].is_finite() {
+                footstep[0]
+            } else {
+                0.0
+            },
+            if footstep[1].is_finite() {
+                footstep[1]
+            } else {
+                lambda * l.min_step_width
+            },
+        ];
+        let wanted = [
+            self.com_position[0] + fs[0] - self.support_foot[0],
+            self.com_position[1] + fs[1] - self.support_foot[1],
+        ];
         let dx = wanted[0].clamp(-l.max_sagittal_step, l.max_sagittal_step);
         let dy = lambda * (lambda * wanted[1]).clamp(l.min_step_width, l.max_step_width);
         self.support_foot = [self.support_foot[0] + dx, self.support_foot[1] + dy];
@@ -219,8 +250,15 @@ impl PendulumWorld {
         let mut report = TickReport::default();
         self.last_exchange_age = None;
         let zmp_world = self.clipped_zmp(command.zmp);
-        report.zmp = [zmp_world[0] - self.support_foot[0], zmp_world[1] - self.support_foot[1]];
-        let step_time = if command.step_time.is_finite() { command.step_time.max(0.0) } else { f64::INFINITY };
+        report.zmp = [
+            zmp_world[0] - self.support_foot[0],
+            zmp_world[1] - self.support_foot[1],
+        ];
+        let step_time = if command.step_time.is_finite() {
+            command.step_time.max(0.0)
+        } else {
+            f64::INFINITY
+        };
         let exchange_at = step_time.max(self.limits.min_step_duration - self.time_in_step);
         // Events within this tick, in time order: the push and the exchange.
         let push_at = push.map(|p| p.offset.clamp(0.0, dt));
@@ -229,7 +267,11 @@ impl PendulumWorld {
         let mut exchanged = false;
         let mut pushed = false;
         loop {
-            let next_exchange = if !exchanged && exchange_at < dt { Some(exchange_at) } else { None };
+            let next_exchange = if !exchanged && exchange_at < dt {
+                Some(exchange_at)
+            } else {
+                None
+            };
             let next_push = if !pushed { push_at } else { None };
             let next = match (next_exchange, next_push) {
                 (Some(e), Some(p)) => Some(e.min(p)),
@@ -263,11 +305,21 @@ impl PendulumWorld {
 
     /// The fall criterion (see the module docs).
     pub fn check_fall(&self) -> bool {
-        let d = [self.com_position[0] - self.support_foot[0], self.com_position[1] - self.support_foot[1]];
-        if !(d[0].hypot(d[1]) < FALL_DISTANCE) || !self.com_velocity[0].is_finite() || !self.com_velocity[1].is_finite() {
+        let d = [
+            self.com_position[0] - self.support_foot[0],
+            self.com_position[1] - self.support_foot[1],
+        ];
+        let distance = libm::hypot(d[0], d[1]);
+        if distance.is_nan()
+            || distance >= FALL_DISTANCE
+            || !self.com_velocity[0].is_finite()
+            || !self.com_velocity[1].is_finite()
+        {
             return true;
         }
         let first_step_delay = (self.limits.min_step_duration - self.time_in_step).max(0.0);
-        !self.regions.capturable(self.capture_point(), self.support, first_step_delay)
+        !self
+            .regions
+            .capturable(self.capture_point(), self.support, first_step_delay)
     }
 }

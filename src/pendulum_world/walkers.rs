@@ -11,9 +11,11 @@
 //!   capture-step controller keeps its ZMP within its configured bounds.
 
 use super::WorldCommand;
-use capture_step_core::footstep::{self, balance, lipm, Command, ComState, FootstepConfig, FootstepController, FootstepOutput, Zmp};
-use capture_step_core::joints::Side;
 use capture_step_core::ConfigError;
+use capture_step_core::footstep::{
+    self, ComState, Command, FootstepConfig, FootstepController, FootstepOutput, Zmp, balance, lipm,
+};
+use capture_step_core::joints::Side;
 
 /// What the controller is told each tick.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -47,7 +49,13 @@ impl Sensor {
 
     /// A sensor with `latency_ticks` of delay and the given noise, seeded.
     pub fn new(latency_ticks: usize, position_noise: f32, velocity_noise: f32, seed: u64) -> Self {
-        Sensor { latency_ticks, position_noise, velocity_noise, rng: seed | 1, queue: Default::default() }
+        Sensor {
+            latency_ticks,
+            position_noise,
+            velocity_noise,
+            rng: seed | 1,
+            queue: Default::default(),
+        }
     }
 
     fn uniform(&mut self) -> f32 {
@@ -92,15 +100,26 @@ impl CaptureStepWalker {
     pub fn new(config: &FootstepConfig, command: Command) -> Result<Self, ConfigError> {
         let mut controller = FootstepController::new(config)?;
         controller.set_closed_loop(true);
-        Ok(CaptureStepWalker { controller, command, last: None })
+        Ok(CaptureStepWalker {
+            controller,
+            command,
+            last: None,
+        })
     }
 
     /// One tick.
     pub fn tick(&mut self, m: &Measurement) -> WorldCommand {
-        let out = self.controller.update(self.command, &m.com, m.support, m.time_since_exchange);
+        let out = self
+            .controller
+            .update(self.command, &m.com, m.support, m.time_since_exchange);
         self.last = Some(out);
         let cfg = self.controller.config();
-        let step = balance::footstep_from_amplitude(&cfg.shape(), &self.command.sanitized(), m.support, &out.amplitude);
+        let step = balance::footstep_from_amplitude(
+            &cfg.shape(),
+            &self.command.sanitized(),
+            m.support,
+            &out.amplitude,
+        );
         WorldCommand {
             zmp: [out.zmp.x as f64, out.zmp.y as f64],
             step_time: out.step_time as f64,
@@ -129,15 +148,26 @@ impl OpenLoopWalker {
     pub const DEFAULT_ANKLE_GAIN: f32 = 2.0;
 
     /// An open-loop walker.
-    pub fn new(config: &FootstepConfig, command: Command, ankle_gain: f32) -> Result<Self, ConfigError> {
+    pub fn new(
+        config: &FootstepConfig,
+        command: Command,
+        ankle_gain: f32,
+    ) -> Result<Self, ConfigError> {
         let mut controller = FootstepController::new(config)?;
         controller.set_closed_loop(false);
-        Ok(OpenLoopWalker { controller, command, ankle_gain, last: None })
+        Ok(OpenLoopWalker {
+            controller,
+            command,
+            ankle_gain,
+            last: None,
+        })
     }
 
     /// One tick.
     pub fn tick(&mut self, m: &Measurement) -> WorldCommand {
-        let out = self.controller.update(self.command, &m.com, m.support, m.time_since_exchange);
+        let out = self
+            .controller
+            .update(self.command, &m.com, m.support, m.time_since_exchange);
         self.last = Some(out);
         let c = self.controller.config().pendulum_constant;
         // Where the nominal orbit is now: the exchange state s, Ť back in time.
@@ -185,5 +215,10 @@ impl Walker {
 pub fn nominal_step_start(config: &FootstepConfig, command: &Command, support: Side) -> ComState {
     let shape = config.shape();
     let n = footstep::reference::reference_trajectory(&shape, command, support);
-    lipm::predict(config.pendulum_constant, &n.exchange_state, &Zmp::default(), -n.step_duration)
+    lipm::predict(
+        config.pendulum_constant,
+        &n.exchange_state,
+        &Zmp::default(),
+        -n.step_duration,
+    )
 }

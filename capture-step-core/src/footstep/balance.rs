@@ -62,6 +62,9 @@ pub struct BalanceParams {
     pub max_step_width: f32,
     /// How S'_x is chosen.
     pub sagittal_step: SagittalStepStrategy,
+    /// The tipping guard of Eq. (27) ([`tipping_guarded_lateral_zmp`]) and its margin
+    /// (m), or `None` for Eq. (27) as printed.
+    pub tipping_guard_margin: Option<f32>,
     /// Below this time left (s; the control period) Eqs. (27) and (29) give zero.
     pub min_zmp_horizon: f32,
 }
@@ -147,39 +150,121 @@ pub struct BalanceOutput {
 /// ZMP would saturate.) A bang-bang ZMP in the last instants of each step otherwise
 /// injects velocity errors that the sagittal loop does not damp (`docs/paper-notes.md`).
 /// Finite for finite input, never NaN.
-pub fn zmp_offset_to_reach(pendulum_constant: f32, state: AxisState, target: f32, time: f32, min_time: f32) -> f32 {
-    if !(time >= min_time) {
+pub fn zmp_offset_to_reach(
+    pendulum_constant: f32,
+    state: AxisState,
+    target: f32,
+    time: f32,
+    min_time: f32,
+) -> f32 {
+    if time.is_nan() || time < min_time {
         return 0.0;
     }
     let u = pendulum_constant * time;
     let half = math::sinh(0.5 * u);
     let denominator = (2.0 * half * half).max(1e-30);
-    let numerator = state.position * math::cosh(u) + state.velocity / pendulum_constant * math::sinh(u) - target;
+    let numerator = state.position * math::cosh(u)
+        + state.velocity / pendulum_constant * math::sinh(u)
+        - target;
     let z = numerator / denominator;
     if z.is_nan() { 0.0 } else { z }
 }
 
 /// Eq. (27): lateral ZMP offset Z_y, bounded, that takes the CoM to s_y at Ť.
-pub fn lateral_zmp_offset(params: &BalanceParams, com: &ComState, nominal_exchange_y: f32, nominal_step_time: f32) -> f32 {
-    let z = zmp_offset_to_reach(params.shape.pendulum_constant, com.lateral(), nominal_exchange_y, nominal_step_time, params.min_zmp_horizon);
+pub fn lateral_zmp_offset(
+    params: &BalanceParams,
+    com: &ComState,
+    nominal_exchange_y: f32,
+    nominal_step_time: f32,
+) -> f32 {
+    let z = zmp_offset_to_reach(
+        params.shape.pendulum_constant,
+        com.lateral(),
+        nominal_exchange_y,
+        nominal_step_time,
+        params.min_zmp_horizon,
+    );
     math::clamp(z, params.zmp_bounds.y_min, params.zmp_bounds.y_max)
 }
 
 /// Eq. (29): sagittal ZMP offset Z_x, bounded, that takes the CoM to s_x at T.
-pub fn sagittal_zmp_offset(params: &BalanceParams, com: &ComState, nominal_exchange_x: f32, step_time: f32) -> f32 {
-    let z = zmp_offset_to_reach(params.shape.pendulum_constant, com.sagittal(), nominal_exchange_x, step_time, params.min_zmp_horizon);
+pub fn sagittal_zmp_offset(
+    params: &BalanceParams,
+    com: &ComState,
+    nominal_exchange_x: f32,
+    step_time: f32,
+) -> f32 {
+    let z = zmp_offset_to_reach(
+        params.shape.pendulum_constant,
+        com.sagittal(),
+        nominal_exchange_x,
+        step_time,
+        params.min_zmp_horizon,
+    );
     math::clamp(z, params.zmp_bounds.x_min, params.zmp_bounds.x_max)
 }
 
 /// Fig. 10d: true if the lateral CoM will tip over the support foot, i.e. the lateral
-/// capture point (c_y − Z_y) + ċ_y/C lies on the far side of the pivot (λ·ξ ≤ 0).
+/// capture point (c_y − Z_y) + ċ_y/C lies on the far side of the pivot Z_y (λ·ξ ≤ 0).
 ///
 /// For a CoM on its nominal side (λ(c_y − Z_y) > 0) this is the paper's condition,
 /// positive orbital energy E(c_y − Z_y, ċ_y) > 0 (Eq. 18) while moving toward the
 /// foot; it also covers a CoM that has already crossed.
-pub fn tips_over_support_foot(pendulum_constant: f32, com: &ComState, lateral_zmp: f32, support: Side) -> bool {
+pub fn tips_over_support_foot(
+    pendulum_constant: f32,
+    com: &ComState,
+    lateral_zmp: f32,
+    support: Side,
+) -> bool {
     let capture_point = (com.y - lateral_zmp) + com.vy / pendulum_constant;
-    !(support.sign() * capture_point > 0.0)
+    let side = support.sign() * capture_point;
+    side.is_nan() || side <= 0.0
+}
+
+/// The lateral ZMP that resists tipping most: the edge of the ZMP bounds on the far
+/// side of the foot from the CoM (Z_y^min on the right foot, Z_y^max on the left).
+pub fn tipping_resistant_lateral_zmp(bounds: &ZmpBounds, support: Side) -> f32 {
+    match support {
+        Side::Right => bounds.y_min,
+        Side::Left => bounds.y_max,
+    }
+}
+
+/// Guards Eq. (27) against tipping (the crate's reading of Fig. 10d with a bounded ZMP):
+///
+/// - the tipping test is made about the most resistant pivot
+///   ([`tipping_resistant_lateral_zmp`]): the CoM tips only if even the foot's far edge
+///   cannot keep the capture point on the CoM's side. Then that edge is used as Z_y;
+/// - otherwise a Z_y from Eq. (27) that would itself tip the CoM over (it aims at the
+///   nominal timing, not at balance) is limited so that the capture point stays at
+///   least `margin` (m) on the CoM's side of it.
+///
+/// Returns the lateral ZMP and whether the CoM tips.
+pub fn tipping_guarded_lateral_zmp(
+    params: &BalanceParams,
+    com: &ComState,
+    lateral_zmp: f32,
+    support: Side,
+    margin: f32,
+) -> (f32, bool) {
+    let c = params.shape.pendulum_constant;
+    let resistant = tipping_resistant_lateral_zmp(&params.zmp_bounds, support);
+    if tips_over_support_foot(c, com, resistant, support) {
+        return (resistant, true);
+    }
+    let lambda = support.sign();
+    let capture_point = com.y + com.vy / c;
+    // λ·(ξ − Z) ≥ margin  ⇔  λ·Z ≤ λ·ξ − margin.
+    let limit = lambda * capture_point - margin;
+    let z = if lambda * lateral_zmp > limit {
+        lambda * limit
+    } else {
+        lateral_zmp
+    };
+    (
+        math::clamp(z, params.zmp_bounds.y_min, params.zmp_bounds.y_max),
+        false,
+    )
 }
 
 /// The time (s) until the sagittal CoM distance next reaches ±c_x^max moving outward;
@@ -208,26 +293,36 @@ pub fn time_to_sagittal_limit(pendulum_constant: f32, com: &ComState, limit: f32
 ///    It wins over every other case: no step can catch a CoM crossing the support foot.
 /// 2. Otherwise the lateral candidate:
 ///    a. **LateralExchange** (10a): T(s_y) = t_pos(s_y − Z_y, c_y − Z_y, ċ_y), the
-///       latest future pass (Eq. 16), if it exists;
+///    latest future pass (Eq. 16), if it exists;
 ///    b. else **IrregularApex** (10c): t_vel(0, c_y − Z_y, ċ_y) (Eq. 17) if it is > 0;
 ///    c. else **Immediate** (10c): 0.
 /// 3. **SagittalLimit** (10b) replaces the lateral candidate if it is strictly earlier
 ///    ([`time_to_sagittal_limit`], both ±c_x^max; 0 if already beyond and moving out).
 /// 4. T is clamped to [0, T_max]; it is always finite.
-pub fn step_time(params: &BalanceParams, com: &ComState, nominal_exchange_y: f32, lateral_zmp: f32, support: Side) -> (f32, StepTimeCase) {
+pub fn step_time(
+    params: &BalanceParams,
+    com: &ComState,
+    nominal_exchange_y: f32,
+    lateral_zmp: f32,
+    support: Side,
+) -> (f32, StepTimeCase) {
     let c = params.shape.pendulum_constant;
     let bounded = |t: f32| math::clamp(t, 0.0, params.max_step_time);
     if tips_over_support_foot(c, com, lateral_zmp, support) {
         return (bounded(params.tipping_step_time), StepTimeCase::Tipping);
     }
-    let relative = AxisState { position: com.y - lateral_zmp, velocity: com.vy };
-    let (lateral_time, lateral_case) = match lipm::time_to_position(c, nominal_exchange_y - lateral_zmp, relative) {
-        Arrival::At(t) => (t, StepTimeCase::LateralExchange),
-        Arrival::Never => match lipm::time_to_velocity(c, 0.0, relative) {
-            Arrival::At(t) if t > 0.0 => (t, StepTimeCase::IrregularApex),
-            _ => (0.0, StepTimeCase::Immediate),
-        },
+    let relative = AxisState {
+        position: com.y - lateral_zmp,
+        velocity: com.vy,
     };
+    let (lateral_time, lateral_case) =
+        match lipm::time_to_position(c, nominal_exchange_y - lateral_zmp, relative) {
+            Arrival::At(t) => (t, StepTimeCase::LateralExchange),
+            Arrival::Never => match lipm::time_to_velocity(c, 0.0, relative) {
+                Arrival::At(t) if t > 0.0 => (t, StepTimeCase::IrregularApex),
+                _ => (0.0, StepTimeCase::Immediate),
+            },
+        };
     let (t, case) = match time_to_sagittal_limit(c, com, params.sagittal_com_limit) {
         Some(t_sag) if t_sag < lateral_time => (t_sag, StepTimeCase::SagittalLimit),
         _ => (lateral_time, lateral_case),
@@ -245,7 +340,12 @@ pub fn symmetric_sagittal_step(achievable: &ComState) -> f32 {
 /// velocity ċ'_x and zero ZMP offset, reaches the next step's nominal exchange
 /// location ξ_x after the next step's nominal duration Ť':
 /// S'_x = ċ'_x·tanh(CŤ')/C − ξ_x/cosh(CŤ'). On the nominal orbit this equals c'_x.
-pub fn deadbeat_sagittal_step(pendulum_constant: f32, achievable: &ComState, next_exchange_x: f32, next_step_duration: f32) -> f32 {
+pub fn deadbeat_sagittal_step(
+    pendulum_constant: f32,
+    achievable: &ComState,
+    next_exchange_x: f32,
+    next_step_duration: f32,
+) -> f32 {
     let u = pendulum_constant * next_step_duration;
     achievable.vx * math::tanh(u) / pendulum_constant - next_exchange_x / math::cosh(u)
 }
@@ -258,7 +358,12 @@ pub fn deadbeat_sagittal_step(pendulum_constant: f32, achievable: &ComState, nex
 /// lies in the past, the orbit's energy is still the one of an apex at α, and Eq. (28)
 /// will schedule the next exchange early. This is the crate's explicit handling of that
 /// case (`docs/paper-notes.md`).
-pub fn lateral_step(pendulum_constant: f32, lateral_apex_distance: f32, achievable: &ComState, support: Side) -> f32 {
+pub fn lateral_step(
+    pendulum_constant: f32,
+    lateral_apex_distance: f32,
+    achievable: &ComState,
+    support: Side,
+) -> f32 {
     let v = achievable.vy / pendulum_constant;
     support.sign() * math::sqrt(v * v + lateral_apex_distance * lateral_apex_distance)
 }
@@ -272,9 +377,16 @@ pub fn lateral_step(pendulum_constant: f32, lateral_apex_distance: f32, achievab
 ///   signed by λ; on a trailing step it extends it as the deviation from the nominal
 ///   step, so that the nominal case returns A_y = V̌_y on every step;
 /// - Eq. (34): A_ψ = V̌_ψ.
-pub fn amplitude_from_footstep(shape: &ReferenceShape, command: &Command, support: Side, footstep: &Offset2) -> Amplitude {
+pub fn amplitude_from_footstep(
+    shape: &ReferenceShape,
+    command: &Command,
+    support: Side,
+    footstep: &Offset2,
+) -> Amplitude {
     let lambda = support.sign();
-    let nominal = math::abs(reference::lateral_support_exchange_location(shape, command.y, support));
+    let nominal = math::abs(reference::lateral_support_exchange_location(
+        shape, command.y, support,
+    ));
     let lateral_range = shape.max_lateral_exchange - shape.min_lateral_exchange;
     Amplitude {
         x: footstep.x / shape.sagittal_exchange,
@@ -286,9 +398,16 @@ pub fn amplitude_from_footstep(shape: &ReferenceShape, command: &Command, suppor
 /// The inverse of [`amplitude_from_footstep`]: the footstep S' (relative to the CoM at
 /// the exchange) that a motion generator realises for amplitude A. Used by the
 /// pendulum world and by the open-loop gait (A = V̌ gives the nominal step).
-pub fn footstep_from_amplitude(shape: &ReferenceShape, command: &Command, support: Side, amplitude: &Amplitude) -> Offset2 {
+pub fn footstep_from_amplitude(
+    shape: &ReferenceShape,
+    command: &Command,
+    support: Side,
+    amplitude: &Amplitude,
+) -> Offset2 {
     let lambda = support.sign();
-    let nominal = math::abs(reference::lateral_support_exchange_location(shape, command.y, support));
+    let nominal = math::abs(reference::lateral_support_exchange_location(
+        shape, command.y, support,
+    ));
     let lateral_range = shape.max_lateral_exchange - shape.min_lateral_exchange;
     Offset2 {
         x: amplitude.x * shape.sagittal_exchange,
@@ -298,11 +417,40 @@ pub fn footstep_from_amplitude(shape: &ReferenceShape, command: &Command, suppor
 
 /// Applies the step limits to a footstep location F (relative to the support foot):
 /// |F_x| ≤ max step, λF_y ∈ [min width, max width]. NaN maps into the limits.
-pub fn limit_footstep_location(params: &BalanceParams, location: Offset2, support: Side) -> Offset2 {
+pub fn limit_footstep_location(
+    params: &BalanceParams,
+    location: Offset2,
+    support: Side,
+) -> Offset2 {
     let lambda = support.sign();
     Offset2 {
-        x: math::clamp(location.x, -params.max_sagittal_step, params.max_sagittal_step),
-        y: lambda * math::clamp(lambda * location.y, params.min_step_width, params.max_step_width),
+        x: math::clamp(
+            location.x,
+            -params.max_sagittal_step,
+            params.max_sagittal_step,
+        ),
+        y: lambda
+            * math::clamp(
+                lambda * location.y,
+                params.min_step_width,
+                params.max_step_width,
+            ),
+    }
+}
+
+/// The reach of the swing leg: the footstep relative to the CoM, S', is limited to
+/// |S'_x| ≤ max sagittal step and λS'_y ∈ [0, max step width] (the foot never lands on
+/// the far side of the CoM). This bounds the amplitude whatever the CoM state:
+/// |A_x| ≤ max step/σ, |A_y| ≤ 1 + max width/(ω − δ). NaN maps into the limits.
+pub fn limit_footstep_reach(params: &BalanceParams, footstep: Offset2, support: Side) -> Offset2 {
+    let lambda = support.sign();
+    Offset2 {
+        x: math::clamp(
+            footstep.x,
+            -params.max_sagittal_step,
+            params.max_sagittal_step,
+        ),
+        y: lambda * math::clamp(lambda * footstep.y, 0.0, params.max_step_width),
     }
 }
 
@@ -320,27 +468,48 @@ pub fn balance_control(
 ) -> BalanceOutput {
     let c = params.shape.pendulum_constant;
     let zmp_y = lateral_zmp_offset(params, com, nominal_exchange.y, nominal_step_time);
+    let zmp_y = match params.tipping_guard_margin {
+        Some(margin) => tipping_guarded_lateral_zmp(params, com, zmp_y, support, margin).0,
+        None => zmp_y,
+    };
     let (t, case) = step_time(params, com, nominal_exchange.y, zmp_y, support);
-    let zmp = Zmp { x: sagittal_zmp_offset(params, com, nominal_exchange.x, t), y: zmp_y };
+    let zmp = Zmp {
+        x: sagittal_zmp_offset(params, com, nominal_exchange.x, t),
+        y: zmp_y,
+    };
     let achievable = lipm::predict(c, com, &zmp, t);
     let sagittal = match params.sagittal_step {
         SagittalStepStrategy::Symmetric => symmetric_sagittal_step(&achievable),
         SagittalStepStrategy::NextStepDeadbeat => {
             let next = support.other();
-            let next_exchange = reference::sagittal_support_exchange_location(&params.shape, command.x);
+            let next_exchange =
+                reference::sagittal_support_exchange_location(&params.shape, command.x);
             let next_duration = reference::nominal_step_duration(&params.shape, command, next);
             deadbeat_sagittal_step(c, &achievable, next_exchange, next_duration)
         }
     };
     let lateral = lateral_step(c, params.shape.lateral_apex_distance, &achievable, support);
-    let wanted = Offset2 { x: achievable.x + sagittal, y: achievable.y + lateral };
+    let wanted = Offset2 {
+        x: achievable.x + sagittal,
+        y: achievable.y + lateral,
+    };
     let location = limit_footstep_location(params, wanted, support);
-    let footstep = Offset2 { x: location.x - achievable.x, y: location.y - achievable.y };
-    // The limits are finite, so a non-finite c' leaves a finite location; keep S' finite too.
-    let footstep = if footstep.x.is_finite() && footstep.y.is_finite() {
-        footstep
+    let footstep = limit_footstep_reach(
+        params,
+        Offset2 {
+            x: location.x - achievable.x,
+            y: location.y - achievable.y,
+        },
+        support,
+    );
+    let location = Offset2 {
+        x: achievable.x + footstep.x,
+        y: achievable.y + footstep.y,
+    };
+    let location = if location.x.is_finite() && location.y.is_finite() {
+        location
     } else {
-        Offset2 { x: location.x, y: location.y }
+        footstep
     };
     let limited = location != wanted;
     BalanceOutput {
@@ -352,5 +521,282 @@ pub fn balance_control(
         footstep_location: location,
         footstep_limited: limited,
         amplitude: amplitude_from_footstep(&params.shape, command, support, &footstep),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::footstep::FootstepConfig;
+    use proptest::prelude::*;
+
+    fn params() -> BalanceParams {
+        FootstepConfig::default().balance_params()
+    }
+
+    fn c() -> f32 {
+        params().shape.pendulum_constant
+    }
+
+    proptest! {
+        #[test]
+        fn eq27_and_eq29_satisfy_their_defining_equation(
+            x in -0.3f32..0.3, v in -0.8f32..0.8, target in -0.3f32..0.3, t in 0.05f32..1.0,
+        ) {
+            // s = x(T, c − Z, ċ) + Z (Eq. 14 with the pivot at Z), for the unbounded Z.
+            let state = AxisState { position: x, velocity: v };
+            let z = zmp_offset_to_reach(c(), state, target, t, 0.01);
+            prop_assume!(z.abs() < 2.0);
+            let reached = lipm::position_at(c(), t, AxisState { position: x - z, velocity: v }) + z;
+            prop_assert!((reached - target).abs() < 2e-4 * (1.0 + z.abs()), "{reached} vs {target} (Z = {z})");
+        }
+
+        #[test]
+        fn bounded_offsets_stay_in_bounds(x in -1.0f32..1.0, v in -3.0f32..3.0, s in -0.3f32..0.3, t in 0.0f32..2.0) {
+            let p = params();
+            let com = ComState { x, vx: v, y: x, vy: v };
+            let zy = lateral_zmp_offset(&p, &com, s, t);
+            let zx = sagittal_zmp_offset(&p, &com, s, t);
+            prop_assert!(zy >= p.zmp_bounds.y_min && zy <= p.zmp_bounds.y_max);
+            prop_assert!(zx >= p.zmp_bounds.x_min && zx <= p.zmp_bounds.x_max);
+        }
+
+        #[test]
+        fn eq31_puts_the_next_lateral_apex_at_alpha(vy in -1.0f32..1.0, y in 0.15f32..0.3) {
+            let p = params();
+            let achievable = ComState { x: 0.0, vx: 0.0, y, vy };
+            for support in [Side::Left, Side::Right] {
+                let s = lateral_step(c(), p.shape.lateral_apex_distance, &achievable, support);
+                // After the exchange the CoM is at −S'_y from the new foot with velocity ċ'_y:
+                // its orbital energy equals that of the apex (α, 0) (Eq. 18).
+                let after = AxisState { position: -s, velocity: vy };
+                let e = lipm::orbital_energy(c(), after);
+                let e_apex = lipm::orbital_energy(c(), AxisState { position: p.shape.lateral_apex_distance, velocity: 0.0 });
+                prop_assert!((e - e_apex).abs() < 1e-5);
+                prop_assert!(s * support.sign() > 0.0, "the foot goes to the CoM's side");
+                // Moving away from the old foot (towards the new one): the apex comes, at α.
+                if vy * support.sign() > 0.01 {
+                    let t_apex = lipm::time_to_velocity(c(), 0.0, after).time().unwrap();
+                    let apex = lipm::position_at(c(), t_apex, after);
+                    prop_assert!((apex.abs() - p.shape.lateral_apex_distance).abs() < 1e-4);
+                }
+            }
+        }
+
+        #[test]
+        fn amplitude_and_footstep_are_inverse(ax in -2.0f32..2.0, ay in -2.0f32..2.0, vx in -1.0f32..1.0, vy in -1.0f32..1.0) {
+            let shape = params().shape;
+            let cmd = Command::new(vx, vy, 0.3);
+            for support in [Side::Left, Side::Right] {
+                let a = Amplitude { x: ax, y: ay, yaw: 0.3 };
+                let f = footstep_from_amplitude(&shape, &cmd, support, &a);
+                let back = amplitude_from_footstep(&shape, &cmd, support, &f);
+                prop_assert!((back.x - ax).abs() < 1e-4 && (back.y - ay).abs() < 1e-4 && back.yaw == 0.3);
+            }
+        }
+    }
+
+    #[test]
+    fn eqs_32_to_34_return_the_command_on_the_nominal_step() {
+        let shape = params().shape;
+        for &(vx, vy, vyaw) in &[
+            (1.0f32, 1.0f32, 0.5f32),
+            (-0.5, 0.3, 0.0),
+            (0.0, -1.0, -1.0),
+            (0.2, 0.0, 0.0),
+        ] {
+            let cmd = Command::new(vx, vy, vyaw);
+            for support in [Side::Left, Side::Right] {
+                let n = reference::reference_trajectory(&shape, &cmd, support).exchange_state;
+                // Nominal: c' = s, S'_x = c'_x (Eq. 30), S'_y from Eq. 31.
+                let footstep = Offset2 {
+                    x: n.x,
+                    y: lateral_step(c(), shape.lateral_apex_distance, &n, support),
+                };
+                let a = amplitude_from_footstep(&shape, &cmd, support, &footstep);
+                assert!(
+                    (a.x - vx).abs() < 1e-4 && (a.y - vy).abs() < 1e-4 && a.yaw == vyaw,
+                    "{cmd:?} {support:?}: {a:?}"
+                );
+                // The deadbeat extension places the same nominal footstep.
+                let next = reference::nominal_step_duration(&shape, &cmd, support.other());
+                let deadbeat = deadbeat_sagittal_step(c(), &n, shape.sagittal_exchange * vx, next);
+                assert!((deadbeat - n.x).abs() < 1e-4, "{deadbeat} vs {}", n.x);
+            }
+        }
+    }
+
+    fn nominal_on_right(cmd: Command) -> (ComState, f32) {
+        let shape = params().shape;
+        let n = reference::reference_trajectory(&shape, &cmd, Side::Right);
+        (n.exchange_state, n.step_duration)
+    }
+
+    #[test]
+    fn eq28_case_a_lateral_exchange() {
+        let (s, duration) = nominal_on_right(Command::default());
+        // Half-way through the nominal step, on the orbit.
+        let com = lipm::predict(c(), &s, &Zmp::default(), -0.5 * duration);
+        let (t, case) = step_time(&params(), &com, s.y, 0.0, Side::Right);
+        assert_eq!(case, StepTimeCase::LateralExchange);
+        assert!((t - 0.5 * duration).abs() < 1e-4);
+    }
+
+    #[test]
+    fn eq28_case_b_sagittal_limit_first() {
+        let (s, duration) = nominal_on_right(Command::default());
+        let mut com = lipm::predict(c(), &s, &Zmp::default(), -0.5 * duration);
+        com.vx = 0.8; // racing forward: reaches c_x^max = 0.15 long before s_y
+        let (t, case) = step_time(&params(), &com, s.y, 0.0, Side::Right);
+        assert_eq!(case, StepTimeCase::SagittalLimit);
+        let expected = lipm::time_to_position(c(), 0.15, com.sagittal())
+            .time()
+            .unwrap();
+        assert!((t - expected).abs() < 1e-5);
+        // Backward too (the symmetric −c_x^max), and "already beyond, moving out" is now.
+        com.vx = -0.8;
+        assert_eq!(
+            step_time(&params(), &com, s.y, 0.0, Side::Right).1,
+            StepTimeCase::SagittalLimit
+        );
+        com.x = 0.2;
+        com.vx = 0.1;
+        assert_eq!(
+            step_time(&params(), &com, s.y, 0.0, Side::Right),
+            (0.0, StepTimeCase::SagittalLimit)
+        );
+    }
+
+    #[test]
+    fn eq28_case_c_irregular_apex_and_immediate() {
+        let p = params();
+        // A CoM outside s_y, moving inward too slowly to reach it: it turns at an
+        // irregular apex before s_y, which is never reached.
+        let com = ComState {
+            x: 0.0,
+            vx: 0.0,
+            y: 0.30,
+            vy: -0.1,
+        };
+        let s_y = 0.1969;
+        let (t, case) = step_time(&p, &com, s_y, 0.0, Side::Right);
+        assert_eq!(case, StepTimeCase::IrregularApex);
+        let apex = lipm::time_to_velocity(c(), 0.0, com.lateral())
+            .time()
+            .unwrap();
+        assert!((t - apex).abs() < 1e-5 && t > 0.0);
+        // Crossed s_y in the past, moving outward: step now.
+        let com = ComState {
+            x: 0.0,
+            vx: 0.0,
+            y: 0.30,
+            vy: 0.2,
+        };
+        assert_eq!(
+            step_time(&p, &com, s_y, 0.0, Side::Right),
+            (0.0, StepTimeCase::Immediate)
+        );
+    }
+
+    #[test]
+    fn eq28_case_d_tipping_wins() {
+        let p = params();
+        // On the right foot, CoM left of it but rushing right: it will cross the foot.
+        let com = ComState {
+            x: 0.0,
+            vx: 0.8,
+            y: 0.05,
+            vy: -0.6,
+        };
+        let (t, case) = step_time(&p, &com, 0.1969, 0.0, Side::Right);
+        assert_eq!(case, StepTimeCase::Tipping);
+        assert_eq!(t, p.tipping_step_time);
+        // The paper's condition: positive orbital energy while moving toward the foot.
+        assert!(lipm::orbital_energy(c(), com.lateral()) > 0.0);
+        // Mirror on the left foot.
+        let mirrored = ComState {
+            y: -com.y,
+            vy: -com.vy,
+            ..com
+        };
+        assert_eq!(
+            step_time(&p, &mirrored, -0.1969, 0.0, Side::Left).1,
+            StepTimeCase::Tipping
+        );
+    }
+
+    #[test]
+    fn tipping_guard_tests_about_the_far_edge_and_limits_a_tipping_zmp() {
+        let p = params();
+        let margin = 0.01;
+        // Capture point 0.01 m left of the right foot's centre: the centre pivot holds
+        // (barely), a ZMP at +0.03 would tip it, the guard limits Z_y to ξ − margin = 0.
+        let com = ComState {
+            x: 0.0,
+            vx: 0.0,
+            y: 0.2,
+            vy: -0.19 * c(),
+        };
+        let xi = com.y + com.vy / c();
+        assert!((xi - 0.01).abs() < 1e-5);
+        assert!(tips_over_support_foot(c(), &com, 0.03, Side::Right));
+        let (z, tipping) = tipping_guarded_lateral_zmp(&p, &com, 0.03, Side::Right, margin);
+        assert!(!tipping && (z - (xi - margin)).abs() < 1e-6);
+        assert!(!tips_over_support_foot(c(), &com, z, Side::Right));
+        // A safe Z_y is left alone.
+        assert_eq!(
+            tipping_guarded_lateral_zmp(&p, &com, -0.02, Side::Right, margin),
+            (-0.02, false)
+        );
+        // Beyond even the far edge (Z_y^min = −0.03): tipping, and the edge is used.
+        let com = ComState {
+            vy: -0.25 * c(),
+            ..com
+        };
+        assert_eq!(
+            tipping_guarded_lateral_zmp(&p, &com, 0.0, Side::Right, margin),
+            (p.zmp_bounds.y_min, true)
+        );
+    }
+
+    #[test]
+    fn zero_time_limit_of_eqs_27_and_29_is_defined() {
+        let p = params();
+        let com = ComState {
+            x: 0.05,
+            vx: 0.3,
+            y: 0.19,
+            vy: 0.1,
+        };
+        for t in [0.0f32, 1e-9, 1e-4, 0.009] {
+            assert_eq!(lateral_zmp_offset(&p, &com, 0.1969, t), 0.0);
+            assert_eq!(sagittal_zmp_offset(&p, &com, 0.0653, t), 0.0);
+        }
+        // With a period left the offsets act again, within bounds.
+        let z = sagittal_zmp_offset(&p, &com, 0.0653, 0.011);
+        assert!(z != 0.0 && z.abs() <= p.zmp_bounds.x_max);
+    }
+
+    #[test]
+    fn footstep_limits_hold() {
+        let p = params();
+        let far = Offset2 { x: 1.0, y: -1.0 };
+        let l = limit_footstep_location(&p, far, Side::Right);
+        assert_eq!(
+            l,
+            Offset2 {
+                x: p.max_sagittal_step,
+                y: p.min_step_width
+            }
+        );
+        let l = limit_footstep_location(
+            &p,
+            Offset2 {
+                x: f32::NAN,
+                y: f32::NAN,
+            },
+            Side::Left,
+        );
+        assert!(l.x.is_finite() && l.y <= -p.min_step_width && l.y >= -p.max_step_width);
     }
 }

@@ -46,7 +46,11 @@ pub fn deviation_factor(gain: f32, measured: &ComState, model: &ComState) -> f32
 /// b_min > 1 − e^{−Cρ} makes the rx–mx loop contract. b_min = 0 is the printed filter.
 /// NaN maps to 0 (keep the model).
 pub fn blend_factor(step_noise: f32, deviation: f32, min_blend: f32) -> f32 {
-    let fd = if deviation.is_nan() { 0.0 } else { math::clamp(deviation, min_blend, 1.0) };
+    let fd = if deviation.is_nan() {
+        0.0
+    } else {
+        math::clamp(deviation, min_blend, 1.0)
+    };
     math::clamp(step_noise * fd, 0.0, 1.0)
 }
 
@@ -87,7 +91,16 @@ pub struct PredictiveFilter {
 impl PredictiveFilter {
     /// A filter that takes its first measurement as the model state.
     pub const fn new() -> Self {
-        PredictiveFilter { model: ComState { x: 0.0, vx: 0.0, y: 0.0, vy: 0.0 }, time_since_exchange: 0.0, initialised: false }
+        PredictiveFilter {
+            model: ComState {
+                x: 0.0,
+                vx: 0.0,
+                y: 0.0,
+                vy: 0.0,
+            },
+            time_since_exchange: 0.0,
+            initialised: false,
+        }
     }
 
     /// Forgets the model; the next measurement is taken as it is.
@@ -125,7 +138,11 @@ impl PredictiveFilter {
     pub fn correct(&mut self, params: &FilterParams, measured: &ComState) -> (f32, bool) {
         let measurement_ok = measured.is_finite();
         if !self.initialised || !self.model.is_finite() {
-            self.model = if measurement_ok { *measured } else { ComState::default() };
+            self.model = if measurement_ok {
+                *measured
+            } else {
+                ComState::default()
+            };
             self.initialised = measurement_ok;
             return (if measurement_ok { 1.0 } else { 0.0 }, !measurement_ok);
         }
@@ -146,10 +163,21 @@ impl PredictiveFilter {
 
     /// One tick of Fig. 8 without a support exchange: advance mx by `dt` (s) under
     /// `zmp`, blend rx in, predict tx.
-    pub fn update(&mut self, params: &FilterParams, measured: &ComState, zmp: &Zmp, dt: f32) -> FilterOutput {
+    pub fn update(
+        &mut self,
+        params: &FilterParams,
+        measured: &ComState,
+        zmp: &Zmp,
+        dt: f32,
+    ) -> FilterOutput {
         self.advance(params.pendulum_constant, zmp, dt);
         let (blend, measurement_rejected) = self.correct(params, measured);
-        FilterOutput { model: self.model, predicted: self.latency_prediction(params, zmp), blend, measurement_rejected }
+        FilterOutput {
+            model: self.model,
+            predicted: self.latency_prediction(params, zmp),
+            blend,
+            measurement_rejected,
+        }
     }
 
     /// The model state mx.
@@ -162,7 +190,13 @@ impl PredictiveFilter {
 mod tests {
     use super::*;
 
-    const P: FilterParams = FilterParams { pendulum_constant: 1.995, gain: 0.5, step_noise_time: 0.07, latency: 0.05, min_blend: 0.05 };
+    const P: FilterParams = FilterParams {
+        pendulum_constant: 1.995,
+        gain: 0.5,
+        step_noise_time: 0.07,
+        latency: 0.05,
+        min_blend: 0.05,
+    };
 
     #[test]
     fn step_noise_suppression_rises_from_zero_to_one() {
@@ -193,7 +227,12 @@ mod tests {
     fn an_exact_model_is_not_disturbed_and_tx_predicts_the_latency() {
         let mut f = PredictiveFilter::new();
         let zmp = Zmp { x: 0.01, y: -0.01 };
-        let mut truth = ComState { x: -0.05, vx: 0.3, y: 0.19, vy: -0.1 };
+        let mut truth = ComState {
+            x: -0.05,
+            vx: 0.3,
+            y: 0.19,
+            vy: -0.1,
+        };
         for _ in 0..40 {
             let out = f.update(&P, &truth, &zmp, 0.01);
             let ahead = lipm::predict(1.995, &truth, &zmp, 0.05);
@@ -207,7 +246,12 @@ mod tests {
     fn the_model_follows_a_jump_in_the_measurement() {
         let mut f = PredictiveFilter::new();
         let zero = Zmp::default();
-        let mut truth = ComState { x: 0.0, vx: 0.2, y: 0.18, vy: 0.0 };
+        let mut truth = ComState {
+            x: 0.0,
+            vx: 0.2,
+            y: 0.18,
+            vy: 0.0,
+        };
         f.update(&P, &truth, &zero, 0.01);
         for _ in 0..20 {
             truth = lipm::predict(1.995, &truth, &zero, 0.01);
@@ -232,12 +276,29 @@ mod tests {
     fn the_floor_keeps_an_unstable_model_on_the_measurement() {
         // A model that is off by a tiny amount diverges with the LIPM unless blended.
         for (min_blend, should_track) in [(0.0f32, false), (0.05, true)] {
-            let params = FilterParams { min_blend, gain: 0.5, ..P };
+            let params = FilterParams {
+                min_blend,
+                gain: 0.5,
+                ..P
+            };
             let mut f = PredictiveFilter::new();
             let zero = Zmp::default();
             // Truth: a pendulum passing over the base; the model starts 1 mm off.
-            let mut truth = ComState { x: -0.1, vx: 0.2005, y: 0.0, vy: 0.0 };
-            f.update(&params, &ComState { x: truth.x + 0.001, ..truth }, &zero, 0.01);
+            let mut truth = ComState {
+                x: -0.1,
+                vx: 0.2005,
+                y: 0.0,
+                vy: 0.0,
+            };
+            f.update(
+                &params,
+                &ComState {
+                    x: truth.x + 0.001,
+                    ..truth
+                },
+                &zero,
+                0.01,
+            );
             f.relocate(0.0, 0.0);
             let mut worst = 0.0f32;
             for _ in 0..150 {
@@ -246,7 +307,11 @@ mod tests {
                 worst = worst.max(m.distance(&truth));
             }
             let last = f.model().distance(&truth);
-            assert_eq!(last < 1e-4, should_track, "b_min={min_blend}: error {last} (worst {worst})");
+            assert_eq!(
+                last < 1e-4,
+                should_track,
+                "b_min={min_blend}: error {last} (worst {worst})"
+            );
         }
     }
 
@@ -254,12 +319,21 @@ mod tests {
     fn relocation_moves_the_model_into_the_new_frame() {
         let mut f = PredictiveFilter::new();
         let zero = Zmp::default();
-        let c = ComState { x: 0.06, vx: 0.25, y: 0.2, vy: 0.05 };
+        let c = ComState {
+            x: 0.06,
+            vx: 0.25,
+            y: 0.2,
+            vy: 0.05,
+        };
         f.update(&P, &c, &zero, 0.01);
         f.relocate(0.12, 0.4);
         assert_eq!(f.time_since_exchange(), 0.0);
         // Right after the exchange f_s = 0: the model is used, expressed in the new frame.
-        let rx = ComState { x: c.x - 0.12, y: c.y - 0.4, ..c };
+        let rx = ComState {
+            x: c.x - 0.12,
+            y: c.y - 0.4,
+            ..c
+        };
         let out = f.update(&P, &rx, &zero, 0.0);
         assert_eq!(out.blend, 0.0);
         assert!(out.model.distance(&rx) < 1e-6);
@@ -269,7 +343,12 @@ mod tests {
     fn non_finite_measurements_are_rejected_and_the_model_coasts() {
         let mut f = PredictiveFilter::new();
         let zero = Zmp::default();
-        let c = ComState { x: 0.0, vx: 0.1, y: 0.18, vy: 0.0 };
+        let c = ComState {
+            x: 0.0,
+            vx: 0.1,
+            y: 0.18,
+            vy: 0.0,
+        };
         f.update(&P, &c, &zero, 0.01);
         let bad = ComState { x: f32::NAN, ..c };
         let out = f.update(&P, &bad, &zero, 0.01);

@@ -40,12 +40,18 @@ impl ComState {
 
     /// The sagittal axis as an [`AxisState`].
     pub fn sagittal(&self) -> AxisState {
-        AxisState { position: self.x, velocity: self.vx }
+        AxisState {
+            position: self.x,
+            velocity: self.vx,
+        }
     }
 
     /// The lateral axis as an [`AxisState`].
     pub fn lateral(&self) -> AxisState {
-        AxisState { position: self.y, velocity: self.vy }
+        AxisState {
+            position: self.y,
+            velocity: self.vy,
+        }
     }
 
     /// Euclidean norm of the difference of two states over all four components
@@ -133,7 +139,7 @@ pub fn orbital_energy(pendulum_constant: f32, state: AxisState) -> f32 {
 /// when absent.
 fn positive_roots(a: f32, b: f32, c: f32) -> (Option<f32>, Option<f32>) {
     let scale = math::abs(a).max(math::abs(b)).max(math::abs(c));
-    if !(scale > 0.0) || !scale.is_finite() {
+    if scale.is_nan() || scale <= 0.0 || !scale.is_finite() {
         return (None, None);
     }
     let (a, b, c) = (a / scale, b / scale, c / scale);
@@ -155,7 +161,13 @@ fn positive_roots(a: f32, b: f32, c: f32) -> (Option<f32>, Option<f32>) {
             roots[1] = roots[0];
         }
     }
-    let keep = |u: f32| if u > 0.0 && u.is_finite() { Some(u) } else { None };
+    let keep = |u: f32| {
+        if u > 0.0 && u.is_finite() {
+            Some(u)
+        } else {
+            None
+        }
+    };
     let (r0, r1) = (keep(roots[0]), keep(roots[1]));
     match (r0, r1) {
         (Some(p), Some(q)) => (Some(p.min(q)), Some(p.max(q))),
@@ -170,7 +182,11 @@ fn future_times(pendulum_constant: f32, roots: (Option<f32>, Option<f32>)) -> [A
         Some(u) => {
             let t = math::ln(u) / pendulum_constant;
             // Within a microsecond of now counts as now (rounding of u ≈ 1).
-            if t >= -1e-6 && t.is_finite() { Arrival::At(t.max(0.0)) } else { Arrival::Never }
+            if t >= -1e-6 && t.is_finite() {
+                Arrival::At(t.max(0.0))
+            } else {
+                Arrival::Never
+            }
         }
         None => Arrival::Never,
     };
@@ -324,36 +340,63 @@ mod tests {
         let (alpha, delta) = (0.1746f32, 0.1969f32);
         let tau = math::acosh(delta / alpha) / C;
         let v0 = -C * math::sqrt(delta * delta - alpha * alpha);
-        let start = AxisState { position: delta, velocity: v0 };
+        let start = AxisState {
+            position: delta,
+            velocity: v0,
+        };
         let t = time_to_position(C, delta, start).time().unwrap();
         assert!((t - 2.0 * tau).abs() < 1e-4, "{t} vs {}", 2.0 * tau);
         let [first, _] = times_to_position(C, delta, start);
         assert!(matches!(first, Arrival::At(t0) if t0 < 1e-3));
-        assert!((2.0 * tau - 0.5).abs() < 0.005, "the reference robot steps at 2 steps/s");
+        assert!(
+            (2.0 * tau - 0.5).abs() < 0.005,
+            "the reference robot steps at 2 steps/s"
+        );
     }
 
     #[test]
     fn unreachable_positions_are_never_not_nan() {
         // Turning back before the target (lateral apex at α = 0.1746 > 0.1).
-        let start = AxisState { position: 0.1969, velocity: -0.2 };
+        let start = AxisState {
+            position: 0.1969,
+            velocity: -0.2,
+        };
         assert_eq!(time_to_position(C, 0.1, start), Arrival::Never);
         // Every pass in the past: moving away from a target behind.
-        let start = AxisState { position: 0.3, velocity: 1.0 };
+        let start = AxisState {
+            position: 0.3,
+            velocity: 1.0,
+        };
         assert_eq!(time_to_position(C, 0.2, start), Arrival::Never);
         // A state converging onto the base (c₁ = 0) still reaches positions ahead.
-        let start = AxisState { position: 0.2, velocity: -0.2 * C };
+        let start = AxisState {
+            position: 0.2,
+            velocity: -0.2 * C,
+        };
         let t = time_to_position(C, 0.1, start).time().unwrap();
         assert!((position_at(C, t, start) - 0.1).abs() < 1e-5);
         assert_eq!(time_to_position(C, 0.0, start), Arrival::Never);
         // Apex: velocity zero in the future only when moving toward the base.
-        let start = AxisState { position: 0.2, velocity: -0.1 };
+        let start = AxisState {
+            position: 0.2,
+            velocity: -0.1,
+        };
         assert!(time_to_velocity(C, 0.0, start).time().is_some());
-        let start = AxisState { position: 0.2, velocity: 0.1 };
+        let start = AxisState {
+            position: 0.2,
+            velocity: 0.1,
+        };
         assert_eq!(time_to_velocity(C, 0.0, start), Arrival::Never);
         // Degenerate input never yields NaN.
         for s in [f32::NAN, f32::INFINITY, 1e30] {
-            let start = AxisState { position: s, velocity: s };
-            assert!(matches!(time_to_position(C, 0.1, start), Arrival::Never | Arrival::At(_)));
+            let start = AxisState {
+                position: s,
+                velocity: s,
+            };
+            assert!(matches!(
+                time_to_position(C, 0.1, start),
+                Arrival::Never | Arrival::At(_)
+            ));
             if let Arrival::At(t) = time_to_position(C, 0.1, start) {
                 assert!(t.is_finite());
             }

@@ -15,7 +15,9 @@ pub mod filter;
 pub mod lipm;
 pub mod reference;
 
-pub use balance::{Amplitude, BalanceOutput, Offset2, SagittalStepStrategy, StepTimeCase, ZmpBounds};
+pub use balance::{
+    Amplitude, BalanceOutput, Offset2, SagittalStepStrategy, StepTimeCase, ZmpBounds,
+};
 pub use lipm::{Arrival, AxisState, ComState, Zmp};
 pub use reference::Command;
 
@@ -60,6 +62,13 @@ pub struct FootstepConfig {
     pub zmp_bounds: ZmpBounds,
     /// c_x^max: sagittal CoM distance at which a step is due (Fig. 10b), m (±).
     pub sagittal_com_limit: f32,
+    /// Guard Eq. (27) against tipping (Fig. 10d tested about the foot's far edge, and a
+    /// lateral ZMP that would itself tip the CoM limited): see
+    /// [`balance::tipping_guarded_lateral_zmp`]. `false` gives Eq. (27) as printed.
+    pub lateral_tipping_guard: bool,
+    /// The guard's margin: how far (m) the lateral capture point must stay on the CoM's
+    /// side of the lateral ZMP.
+    pub tipping_guard_margin: f32,
     /// Step time when the CoM tips over the support foot (Fig. 10d), s.
     pub tipping_step_time: f32,
     /// T_max: the largest step time ever returned, s (≥ tipping step time).
@@ -95,8 +104,15 @@ impl Default for FootstepConfig {
             filter_gain: 0.5,
             step_noise_time: 0.07,
             filter_min_blend: 0.05,
-            zmp_bounds: ZmpBounds { x_min: -0.06, x_max: 0.06, y_min: -0.03, y_max: 0.03 },
+            zmp_bounds: ZmpBounds {
+                x_min: -0.06,
+                x_max: 0.06,
+                y_min: -0.03,
+                y_max: 0.03,
+            },
             sagittal_com_limit: 0.15,
+            lateral_tipping_guard: true,
+            tipping_guard_margin: 0.01,
             tipping_step_time: 2.0,
             max_step_time: 2.0,
             max_sagittal_step: 0.30,
@@ -112,12 +128,27 @@ impl FootstepConfig {
     /// Checks every parameter and every relation between them; the error names the
     /// first offending parameter and why.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        check::range("footstep.pendulum_constant", self.pendulum_constant, 0.1, 50.0)?;
+        check::range(
+            "footstep.pendulum_constant",
+            self.pendulum_constant,
+            0.1,
+            50.0,
+        )?;
         check::positive("footstep.lateral_apex_distance", self.lateral_apex_distance)?;
         check::finite("footstep.min_lateral_exchange", self.min_lateral_exchange)?;
-        check::exceeds("footstep.min_lateral_exchange", self.min_lateral_exchange, "footstep.lateral_apex_distance", self.lateral_apex_distance)?;
+        check::exceeds(
+            "footstep.min_lateral_exchange",
+            self.min_lateral_exchange,
+            "footstep.lateral_apex_distance",
+            self.lateral_apex_distance,
+        )?;
         check::finite("footstep.max_lateral_exchange", self.max_lateral_exchange)?;
-        check::exceeds("footstep.max_lateral_exchange", self.max_lateral_exchange, "footstep.min_lateral_exchange", self.min_lateral_exchange)?;
+        check::exceeds(
+            "footstep.max_lateral_exchange",
+            self.max_lateral_exchange,
+            "footstep.min_lateral_exchange",
+            self.min_lateral_exchange,
+        )?;
         check::positive("footstep.sagittal_exchange", self.sagittal_exchange)?;
         check::range("footstep.control_period", self.control_period, 1e-4, 0.1)?;
         check::range("footstep.latency", self.latency, 0.0, 0.5)?;
@@ -130,23 +161,51 @@ impl FootstepConfig {
         check::range("footstep.zmp_bounds.y_min", z.y_min, -1.0, 0.0)?;
         check::range("footstep.zmp_bounds.y_max", z.y_max, 0.0, 1.0)?;
         check::positive("footstep.sagittal_com_limit", self.sagittal_com_limit)?;
+        check::range(
+            "footstep.tipping_guard_margin",
+            self.tipping_guard_margin,
+            0.0,
+            0.5,
+        )?;
         check::positive("footstep.max_step_time", self.max_step_time)?;
         check::range("footstep.max_step_time", self.max_step_time, 0.0, 10.0)?;
         check::positive("footstep.tipping_step_time", self.tipping_step_time)?;
-        check::not_above("footstep.tipping_step_time", self.tipping_step_time, "footstep.max_step_time", self.max_step_time)?;
+        check::not_above(
+            "footstep.tipping_step_time",
+            self.tipping_step_time,
+            "footstep.max_step_time",
+            self.max_step_time,
+        )?;
         check::positive("footstep.max_sagittal_step", self.max_sagittal_step)?;
         check::positive("footstep.min_step_width", self.min_step_width)?;
         check::finite("footstep.max_step_width", self.max_step_width)?;
-        check::not_above("footstep.min_step_width", self.min_step_width, "footstep.max_step_width", self.max_step_width)?;
+        check::not_above(
+            "footstep.min_step_width",
+            self.min_step_width,
+            "footstep.max_step_width",
+            self.max_step_width,
+        )?;
         // The nominal gait must fit inside the step limits, or A = V̌ could not be realised.
         if 2.0 * self.sagittal_exchange > self.max_sagittal_step {
-            return Err(check::invalid("footstep.max_sagittal_step", self.max_sagittal_step, "must be at least 2·sagittal_exchange (the nominal full step)"));
+            return Err(check::invalid(
+                "footstep.max_sagittal_step",
+                self.max_sagittal_step,
+                "must be at least 2·sagittal_exchange (the nominal full step)",
+            ));
         }
         if 2.0 * self.min_lateral_exchange < self.min_step_width {
-            return Err(check::invalid("footstep.min_step_width", self.min_step_width, "must not exceed 2·min_lateral_exchange (the nominal step width)"));
+            return Err(check::invalid(
+                "footstep.min_step_width",
+                self.min_step_width,
+                "must not exceed 2·min_lateral_exchange (the nominal step width)",
+            ));
         }
         if 2.0 * self.max_lateral_exchange > self.max_step_width {
-            return Err(check::invalid("footstep.max_step_width", self.max_step_width, "must be at least 2·max_lateral_exchange (the widest nominal step)"));
+            return Err(check::invalid(
+                "footstep.max_step_width",
+                self.max_step_width,
+                "must be at least 2·max_lateral_exchange (the widest nominal step)",
+            ));
         }
         Ok(())
     }
@@ -175,6 +234,11 @@ impl FootstepConfig {
             max_step_width: self.max_step_width,
             sagittal_step: self.sagittal_step,
             min_zmp_horizon: self.control_period,
+            tipping_guard_margin: if self.lateral_tipping_guard {
+                Some(self.tipping_guard_margin)
+            } else {
+                None
+            },
         }
     }
 
@@ -257,12 +321,6 @@ pub struct FootstepOutput {
     pub faults: FootstepFaults,
 }
 
-impl Default for Side {
-    fn default() -> Self {
-        Side::Right
-    }
-}
-
 /// Plausible CoM positions (m) and velocities (m/s); beyond them a measurement is
 /// clamped (and flagged), so that no later arithmetic can overflow.
 const PLAUSIBLE_POSITION: f32 = 5.0;
@@ -335,7 +393,13 @@ impl FootstepController {
     ///
     /// Never panics; every output is finite, T ∈ [0, T_max],
     /// |A_x| ≤ [`FootstepConfig::max_sagittal_amplitude`].
-    pub fn update(&mut self, command: Command, measured: &ComState, support: Side, time_since_exchange: Option<f32>) -> FootstepOutput {
+    pub fn update(
+        &mut self,
+        command: Command,
+        measured: &ComState,
+        support: Side,
+        time_since_exchange: Option<f32>,
+    ) -> FootstepOutput {
         let cfg = self.config;
         let shape = cfg.shape();
         let filter_params = cfg.filter_params();
@@ -365,14 +429,19 @@ impl FootstepController {
                     Some(t) if t >= 0.0 && t <= dt => t,
                     _ => 0.0,
                 };
-                self.filter.advance(cfg.pendulum_constant, &last.zmp, dt - after);
-                self.filter.relocate(last.footstep_location.x, last.footstep_location.y);
-                self.filter.advance(cfg.pendulum_constant, &Zmp::default(), after);
-                self.timer.restart(reference::nominal_step_duration(&shape, &command, support) - after);
+                self.filter
+                    .advance(cfg.pendulum_constant, &last.zmp, dt - after);
+                self.filter
+                    .relocate(last.footstep_location.x, last.footstep_location.y);
+                self.filter
+                    .advance(cfg.pendulum_constant, &Zmp::default(), after);
+                self.timer
+                    .restart(reference::nominal_step_duration(&shape, &command, support) - after);
             }
             (None, _) => {
                 self.filter.reset();
-                self.timer.restart(reference::nominal_step_duration(&shape, &command, support));
+                self.timer
+                    .restart(reference::nominal_step_duration(&shape, &command, support));
             }
         }
         let (blend, rejected) = self.filter.correct(&filter_params, &rx);
@@ -380,7 +449,14 @@ impl FootstepController {
         let filtered = filter::FilterOutput {
             model: *self.filter.model(),
             // tx assumes the ZMP of the last command keeps acting over the latency.
-            predicted: self.filter.latency_prediction(&filter_params, &self.last.filter(|_| !exchanged).map(|o| o.zmp).unwrap_or_default()),
+            predicted: self.filter.latency_prediction(
+                &filter_params,
+                &self
+                    .last
+                    .filter(|_| !exchanged)
+                    .map(|o| o.zmp)
+                    .unwrap_or_default(),
+            ),
             blend,
             measurement_rejected: rejected,
         };
@@ -391,7 +467,14 @@ impl FootstepController {
 
         let output = if self.closed_loop {
             // BALANCECONTROL.
-            let b = balance::balance_control(&cfg.balance_params(), &command, &nominal.exchange_state, nominal_step_time, &filtered.predicted, support);
+            let b = balance::balance_control(
+                &cfg.balance_params(),
+                &command,
+                &nominal.exchange_state,
+                nominal_step_time,
+                &filtered.predicted,
+                support,
+            );
             FootstepOutput {
                 amplitude: b.amplitude,
                 step_time: b.step_time,
@@ -402,25 +485,53 @@ impl FootstepController {
                 step_time_case: b.step_time_case,
                 footstep_limited: b.footstep_limited,
                 open_loop: false,
-                ..self.common(&nominal.exchange_state, nominal_step_time, support, exchanged, &rx, &filtered, faults)
+                ..self.common(
+                    &nominal.exchange_state,
+                    nominal_step_time,
+                    support,
+                    exchanged,
+                    &rx,
+                    &filtered,
+                    faults,
+                )
             }
         } else {
-            let amplitude = Amplitude { x: command.x, y: command.y, yaw: command.yaw };
+            let amplitude = Amplitude {
+                x: command.x,
+                y: command.y,
+                yaw: command.yaw,
+            };
             let footstep = balance::footstep_from_amplitude(&shape, &command, support, &amplitude);
             let step_time = math::clamp(nominal_step_time, 0.0, cfg.max_step_time);
             // The open-loop gait commands no ZMP; predict the exchange state with Z = 0.
-            let achievable = lipm::predict(cfg.pendulum_constant, &filtered.predicted, &Zmp::default(), step_time);
+            let achievable = lipm::predict(
+                cfg.pendulum_constant,
+                &filtered.predicted,
+                &Zmp::default(),
+                step_time,
+            );
             FootstepOutput {
                 amplitude,
                 step_time,
                 zmp: Zmp::default(),
                 footstep,
-                footstep_location: Offset2 { x: achievable.x + footstep.x, y: achievable.y + footstep.y },
+                footstep_location: Offset2 {
+                    x: achievable.x + footstep.x,
+                    y: achievable.y + footstep.y,
+                },
                 achievable,
                 step_time_case: StepTimeCase::LateralExchange,
                 footstep_limited: false,
                 open_loop: true,
-                ..self.common(&nominal.exchange_state, nominal_step_time, support, exchanged, &rx, &filtered, faults)
+                ..self.common(
+                    &nominal.exchange_state,
+                    nominal_step_time,
+                    support,
+                    exchanged,
+                    &rx,
+                    &filtered,
+                    faults,
+                )
             }
         };
         self.last = Some(output);
@@ -456,7 +567,13 @@ impl FootstepController {
 /// Clamps a measured state into the plausible range; NaN stays NaN (the filter rejects
 /// it). Returns the state and whether anything was clamped.
 fn clamp_measurement(m: &ComState) -> (ComState, bool) {
-    let f = |v: f32, limit: f32| if v.is_nan() { v } else { math::clamp(v, -limit, limit) };
+    let f = |v: f32, limit: f32| {
+        if v.is_nan() {
+            v
+        } else {
+            math::clamp(v, -limit, limit)
+        }
+    };
     let c = ComState {
         x: f(m.x, PLAUSIBLE_POSITION),
         vx: f(m.vx, PLAUSIBLE_VELOCITY),
@@ -468,4 +585,269 @@ fn clamp_measurement(m: &ComState) -> (ComState, bool) {
         || c.y.to_bits() != m.y.to_bits()
         || c.vy.to_bits() != m.vy.to_bits();
     (c, changed)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn weird() -> impl Strategy<Value = f32> {
+        prop_oneof![
+            Just(f32::NAN),
+            Just(f32::INFINITY),
+            Just(f32::NEG_INFINITY),
+            Just(1e30f32),
+            Just(-1e30f32),
+            Just(f32::MAX),
+            Just(f32::MIN_POSITIVE),
+            -10.0f32..10.0,
+            -0.5f32..0.5,
+        ]
+    }
+
+    fn check_output(cfg: &FootstepConfig, out: &FootstepOutput) -> Result<(), TestCaseError> {
+        let values = [
+            out.amplitude.x,
+            out.amplitude.y,
+            out.amplitude.yaw,
+            out.step_time,
+            out.zmp.x,
+            out.zmp.y,
+            out.footstep.x,
+            out.footstep.y,
+            out.footstep_location.x,
+            out.footstep_location.y,
+            out.nominal_step_time,
+            out.blend,
+        ];
+        for v in values {
+            prop_assert!(v.is_finite(), "non-finite output in {out:?}");
+        }
+        prop_assert!(out.step_time >= 0.0 && out.step_time <= cfg.max_step_time);
+        prop_assert!(out.amplitude.x.abs() <= cfg.max_sagittal_amplitude() + 1e-3);
+        let lateral_range = cfg.max_lateral_exchange - cfg.min_lateral_exchange;
+        let max_lateral_amplitude = 1.0 + cfg.max_step_width / lateral_range;
+        prop_assert!(out.amplitude.y.abs() <= max_lateral_amplitude + 1e-3);
+        prop_assert!(out.amplitude.yaw.abs() <= 1.0);
+        let z = cfg.zmp_bounds;
+        prop_assert!(
+            out.zmp.x >= z.x_min
+                && out.zmp.x <= z.x_max
+                && out.zmp.y >= z.y_min
+                && out.zmp.y <= z.y_max
+        );
+        Ok(())
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
+        #[test]
+        fn adversarial_input_never_panics_nor_yields_nan(
+            inputs in proptest::collection::vec((weird(), weird(), weird(), weird(), weird(), weird(), weird(), any::<bool>(), weird()), 1..40),
+            closed_loop in any::<bool>(),
+        ) {
+            let cfg = FootstepConfig::default();
+            let mut ctl = FootstepController::new(&cfg).unwrap();
+            ctl.set_closed_loop(closed_loop);
+            for (x, vx, y, vy, cx, cy, cyaw, right, hint) in inputs {
+                let support = if right { Side::Right } else { Side::Left };
+                let out = ctl.update(Command::new(cx, cy, cyaw), &ComState { x, vx, y, vy }, support, Some(hint));
+                check_output(&cfg, &out)?;
+            }
+        }
+
+        #[test]
+        fn a_support_sign_that_contradicts_the_state_is_survived(y in 0.05f32..0.4, vy in -1.0f32..1.0, vx in -1.0f32..1.0) {
+            // The CoM on the right of the right foot (λ = +1 says it should be on the left).
+            let cfg = FootstepConfig::default();
+            let mut ctl = FootstepController::new(&cfg).unwrap();
+            for _ in 0..50 {
+                let out = ctl.update(Command::new(0.5, 0.0, 0.0), &ComState { x: 0.0, vx, y: -y, vy }, Side::Right, None);
+                check_output(&cfg, &out)?;
+            }
+        }
+    }
+
+    #[test]
+    fn faults_are_flagged_and_clear_when_data_is_good_again() {
+        let cfg = FootstepConfig::default();
+        let mut ctl = FootstepController::new(&cfg).unwrap();
+        let good = ComState {
+            x: 0.0,
+            vx: 0.0,
+            y: 0.19,
+            vy: -0.1,
+        };
+        assert!(
+            !ctl.update(Command::default(), &good, Side::Right, None)
+                .faults
+                .any()
+        );
+        let bad = ComState {
+            x: f32::NAN,
+            ..good
+        };
+        let out = ctl.update(Command::default(), &bad, Side::Right, None);
+        assert!(out.faults.measurement_rejected);
+        let out = ctl.update(
+            Command::default(),
+            &ComState { vx: 1e30, ..good },
+            Side::Right,
+            None,
+        );
+        assert!(out.faults.measurement_clamped && !out.faults.measurement_rejected);
+        let out = ctl.update(Command::new(f32::NAN, 2.0, 0.0), &good, Side::Right, None);
+        assert!(out.faults.command_sanitized);
+        let out = ctl.update(Command::default(), &good, Side::Right, None);
+        assert!(!out.faults.any());
+    }
+
+    #[test]
+    fn invalid_configurations_are_rejected_with_the_parameter_named() {
+        let base = FootstepConfig::default();
+        let cases: [(FootstepConfig, &str); 8] = [
+            (
+                FootstepConfig {
+                    pendulum_constant: f32::NAN,
+                    ..base
+                },
+                "footstep.pendulum_constant",
+            ),
+            (
+                FootstepConfig {
+                    pendulum_constant: 0.0,
+                    ..base
+                },
+                "footstep.pendulum_constant",
+            ),
+            (
+                FootstepConfig {
+                    min_lateral_exchange: 0.1,
+                    ..base
+                },
+                "footstep.min_lateral_exchange",
+            ),
+            (
+                FootstepConfig {
+                    max_lateral_exchange: 0.19,
+                    ..base
+                },
+                "footstep.max_lateral_exchange",
+            ),
+            (
+                FootstepConfig {
+                    zmp_bounds: ZmpBounds {
+                        x_min: 0.01,
+                        ..base.zmp_bounds
+                    },
+                    ..base
+                },
+                "footstep.zmp_bounds.x_min",
+            ),
+            (
+                FootstepConfig {
+                    tipping_step_time: 3.0,
+                    ..base
+                },
+                "footstep.tipping_step_time",
+            ),
+            (
+                FootstepConfig {
+                    max_sagittal_step: 0.1,
+                    ..base
+                },
+                "footstep.max_sagittal_step",
+            ),
+            (
+                FootstepConfig {
+                    filter_min_blend: 1.5,
+                    ..base
+                },
+                "footstep.filter_min_blend",
+            ),
+        ];
+        for (cfg, name) in cases {
+            let err = FootstepController::new(&cfg).err().unwrap();
+            assert_eq!(err.parameter, name, "{err}");
+        }
+        assert!(FootstepController::new(&base).is_ok());
+    }
+
+    #[test]
+    fn open_loop_returns_the_command_and_the_nominal_time() {
+        let cfg = FootstepConfig::default();
+        let mut ctl = FootstepController::new(&cfg).unwrap();
+        ctl.set_closed_loop(false);
+        let cmd = Command::new(0.3, -0.2, 0.1);
+        // Far off the nominal orbit: open loop ignores it.
+        let out = ctl.update(
+            cmd,
+            &ComState {
+                x: 0.1,
+                vx: 0.5,
+                y: 0.1,
+                vy: 0.3,
+            },
+            Side::Left,
+            None,
+        );
+        assert!(out.open_loop);
+        assert_eq!(
+            out.amplitude,
+            Amplitude {
+                x: 0.3,
+                y: -0.2,
+                yaw: 0.1
+            }
+        );
+        assert_eq!(out.step_time, out.nominal_step_time);
+        let out2 = ctl.update(
+            cmd,
+            &ComState {
+                x: 0.1,
+                vx: 0.5,
+                y: 0.1,
+                vy: 0.3,
+            },
+            Side::Left,
+            None,
+        );
+        assert!((out.step_time - out2.step_time - cfg.control_period).abs() < 1e-6);
+        // And back to capture steps at run time.
+        ctl.set_closed_loop(true);
+        assert!(
+            !ctl.update(
+                cmd,
+                &ComState {
+                    x: 0.0,
+                    vx: 0.1,
+                    y: -0.2,
+                    vy: 0.0
+                },
+                Side::Left,
+                None
+            )
+            .open_loop
+        );
+    }
+
+    #[test]
+    fn default_sigma_is_the_converted_reference_value() {
+        // cap_gait: apex velocity 0.25 m/s at V̌_x = 1; the symmetric step with apex
+        // velocity v reaches v·sinh(Cτ)/C at τ.
+        let cfg = FootstepConfig::default();
+        let tau = math::acosh(cfg.min_lateral_exchange / cfg.lateral_apex_distance)
+            / cfg.pendulum_constant;
+        let apex = lipm::predict_axis(
+            cfg.pendulum_constant,
+            tau,
+            AxisState {
+                position: 0.0,
+                velocity: 0.25,
+            },
+        );
+        assert!((apex.position - cfg.sagittal_exchange).abs() < 1e-6);
+        assert!((cfg.pendulum_constant * cfg.pendulum_constant - 3.98).abs() < 1e-5);
+    }
 }

@@ -26,8 +26,18 @@ impl Command {
 
     /// Each component clamped to [−1, 1]; NaN becomes 0 (stand still).
     pub fn sanitized(self) -> Command {
-        let f = |v: f32| if v.is_nan() { 0.0 } else { math::clamp(v, -1.0, 1.0) };
-        Command { x: f(self.x), y: f(self.y), yaw: f(self.yaw) }
+        let f = |v: f32| {
+            if v.is_nan() {
+                0.0
+            } else {
+                math::clamp(v, -1.0, 1.0)
+            }
+        };
+        Command {
+            x: f(self.x),
+            y: f(self.y),
+            yaw: f(self.yaw),
+        }
     }
 }
 
@@ -51,7 +61,11 @@ pub struct ReferenceShape {
 ///
 /// The leading step (the support sign equals sgn V̌_y) exchanges between δ and ω;
 /// the trailing step (and walking in place) at δ.
-pub fn lateral_support_exchange_location(shape: &ReferenceShape, command_y: f32, support: Side) -> f32 {
+pub fn lateral_support_exchange_location(
+    shape: &ReferenceShape,
+    command_y: f32,
+    support: Side,
+) -> f32 {
     let lambda = support.sign();
     let leading = command_y != 0.0 && (command_y > 0.0) == (lambda > 0.0);
     let delta = shape.min_lateral_exchange;
@@ -106,7 +120,11 @@ pub struct NominalStep {
 /// ṡ_x is the *end-of-step* velocity of the symmetric sagittal step of duration Ť,
 /// C·ξ_x·coth(C·Ť/2); the paper prints C·ξ_x·csch(Cτ), the mid-stance velocity
 /// (see `docs/paper-notes.md`). Balance control does not use ṡ_x.
-pub fn reference_trajectory(shape: &ReferenceShape, command: &Command, support: Side) -> NominalStep {
+pub fn reference_trajectory(
+    shape: &ReferenceShape,
+    command: &Command,
+    support: Side,
+) -> NominalStep {
     let c = shape.pendulum_constant;
     let xi_x = sagittal_support_exchange_location(shape, command.x);
     let xi_y = lateral_support_exchange_location(shape, command.y, support);
@@ -171,7 +189,11 @@ mod tests {
         // Walking left (V̌_y > 0): the right foot (λ = +1) is support on the leading step.
         assert!((lateral_support_exchange_location(&s, 1.0, Side::Right) - 0.225).abs() < 1e-6);
         assert!((lateral_support_exchange_location(&s, 1.0, Side::Left) + 0.1969).abs() < 1e-6);
-        assert!((lateral_support_exchange_location(&s, -0.5, Side::Left) + (0.1969 + 0.5 * 0.0281)).abs() < 1e-6);
+        assert!(
+            (lateral_support_exchange_location(&s, -0.5, Side::Left) + (0.1969 + 0.5 * 0.0281))
+                .abs()
+                < 1e-6
+        );
         assert!((lateral_support_exchange_location(&s, 0.0, Side::Right) - 0.1969).abs() < 1e-6);
         assert!((sagittal_support_exchange_location(&s, -0.5) + 0.5 * 0.0653).abs() < 1e-7);
     }
@@ -185,16 +207,42 @@ mod tests {
                 let n = reference_trajectory(&s, &cmd, side);
                 let st = n.exchange_state;
                 // Lateral: the energy of s equals that of the apex state (α, 0).
-                let e = lipm::orbital_energy(1.995, AxisState { position: st.y, velocity: st.vy });
-                let e_apex = lipm::orbital_energy(1.995, AxisState { position: 0.1746, velocity: 0.0 });
+                let e = lipm::orbital_energy(
+                    1.995,
+                    AxisState {
+                        position: st.y,
+                        velocity: st.vy,
+                    },
+                );
+                let e_apex = lipm::orbital_energy(
+                    1.995,
+                    AxisState {
+                        position: 0.1746,
+                        velocity: 0.0,
+                    },
+                );
                 assert!((e - e_apex).abs() < 1e-6);
                 // Moving outward (away from the support foot) at the exchange.
                 assert!(st.vy * side.sign() >= 0.0 && st.y * side.sign() > 0.0);
                 // τ takes the apex state to s.
-                let p = lipm::predict_axis(1.995, n.time_from_apex, AxisState { position: side.sign() * 0.1746, velocity: 0.0 });
+                let p = lipm::predict_axis(
+                    1.995,
+                    n.time_from_apex,
+                    AxisState {
+                        position: side.sign() * 0.1746,
+                        velocity: 0.0,
+                    },
+                );
                 assert!((p.position - st.y).abs() < 1e-5 && (p.velocity - st.vy).abs() < 1e-4);
                 // Sagittal: the symmetric step from −ξ_x ends at ξ_x with ṡ_x after Ť.
-                let q = lipm::predict_axis(1.995, n.step_duration, AxisState { position: -st.x, velocity: st.vx });
+                let q = lipm::predict_axis(
+                    1.995,
+                    n.step_duration,
+                    AxisState {
+                        position: -st.x,
+                        velocity: st.vx,
+                    },
+                );
                 assert!((q.position - st.x).abs() < 1e-5 && (q.velocity - st.vx).abs() < 1e-4);
             }
         }
@@ -209,8 +257,11 @@ mod tests {
                 let t = nominal_step_duration(&s, &cmd, side);
                 // Start: the CoM at the previous exchange distance, moving inward.
                 let prev = lateral_support_exchange_location(&s, vy, side.other()).abs();
-                let v0 = -side.sign() * 1.995 * (prev * prev - 0.1746f32 * 0.1746).sqrt();
-                let start = AxisState { position: side.sign() * prev, velocity: v0 };
+                let v0 = -side.sign() * 1.995 * math::sqrt(prev * prev - 0.1746f32 * 0.1746);
+                let start = AxisState {
+                    position: side.sign() * prev,
+                    velocity: v0,
+                };
                 let target = lateral_support_exchange_location(&s, vy, side);
                 let t_pos = lipm::time_to_position(1.995, target, start).time().unwrap();
                 assert!((t - t_pos).abs() < 2e-4, "vy={vy} {t} vs {t_pos}");
