@@ -3,7 +3,7 @@
 //!
 //! `cargo run --release --example lipm_push_recovery [-- --deadbeat] [--no-tipping-guard] [--phases N] [--foot L,W]`
 use capture_step::pendulum_world::experiment::{Direction, Experiment};
-use capture_step_core::footstep::{FootstepConfig, SagittalStepStrategy};
+use capture_step_core::footstep::{FootstepConfig, SagittalStepStrategy, ZmpBounds};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -18,12 +18,6 @@ fn main() {
     if args.iter().any(|a| a == "--deadbeat") {
         config.sagittal_step = SagittalStepStrategy::NextStepDeadbeat;
     }
-    let mut experiment = Experiment::standard(config);
-    if let Some(i) = args.iter().position(|a| a == "--phases") {
-        if let Some(n) = args.get(i + 1).and_then(|s| s.parse().ok()) {
-            experiment.phases = n;
-        }
-    }
     if let Some(i) = args.iter().position(|a| a == "--foot") {
         // Half-length,half-width of the world's foot (m), e.g. `--foot 0.10,0.05`.
         let parsed: Option<Vec<f64>> = args
@@ -31,13 +25,24 @@ fn main() {
             .map(|s| s.split(',').filter_map(|v| v.parse().ok()).collect());
         match parsed.as_deref() {
             Some([l, w]) if *l > 0.0 && *w > 0.0 => {
-                experiment.limits.foot_half_length = *l;
-                experiment.limits.foot_half_width = *w;
+                // The same foot for the controller's ZMP bounds and the world.
+                config.zmp_bounds = ZmpBounds {
+                    x_min: -*l as f32,
+                    x_max: *l as f32,
+                    y_min: -*w as f32,
+                    y_max: *w as f32,
+                };
             }
             _ => {
                 eprintln!("error: --foot takes HALF_LENGTH,HALF_WIDTH in metres, both positive");
                 std::process::exit(2);
             }
+        }
+    }
+    let mut experiment = Experiment::standard(config);
+    if let Some(i) = args.iter().position(|a| a == "--phases") {
+        if let Some(n) = args.get(i + 1).and_then(|s| s.parse().ok()) {
+            experiment.phases = n;
         }
     }
     eprintln!(

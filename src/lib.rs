@@ -1,7 +1,6 @@
-//! # capture-step
+#![doc = include_str!("../README.md")]
 //!
-//! Push-recovering walking for servo-driven humanoid robots: an implementation of the
-//! Capture Step Framework (Missura, Bennewitz, Behnke, IJHR 2020).
+//! ## This package
 //!
 //! This root package re-exports the library crates and owns the workspace's examples,
 //! benchmarks and integration tests:

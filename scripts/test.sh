@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# Every test of the project, from a fresh clone: set-up, format, lints, tests, docs,
+# and the no_std build for the Cortex-M4F. This is exactly what CI runs.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh
+echo "== cargo fmt --check"
+cargo fmt --all -- --check
+echo "== cargo clippy (all targets, -D warnings)"
+cargo clippy --workspace --all-targets -- -D warnings
+echo "== cargo test"
+cargo test --workspace
+echo "== cargo doc (warnings are errors)"
+RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps
+echo "== capture-step-core for thumbv7em-none-eabihf (no_std, no alloc)"
+cargo build -p capture-step-core --target thumbv7em-none-eabihf --release
+cargo build -p capture-step-core --target thumbv7em-none-eabihf --release --features defmt,serde
+echo "== all checks passed"
