@@ -24,11 +24,16 @@
     )
 )]
 
+#[cfg(test)]
+extern crate std;
+
 pub mod config;
 pub mod config_error;
+pub mod estimation;
 pub mod footstep;
 pub mod joints;
 pub mod math;
+pub mod motion;
 
 pub use config::Config;
 pub use config_error::{ConfigError, ConfigErrorReason};

@@ -1,0 +1,439 @@
+//! Motion primitives of the CPG gait (paper Section 4.2, Eqs. 7–12, and the arm swing).
+//!
+//! Every primitive is evaluated at a **leg's own phase**: μ_r = μ for the right leg and
+//! μ_l (Eq. 8) for the left. Each leg is in support while its own phase is ≤ 0 and
+//! swings while it is > 0 (Eq. 7's case split). The outputs are *gait offsets* in Leg
+//! Interface space (robot frame, not mirrored) that are added to the halt pose.
+//!
+//! # Amplitude convention
+//! A = (A_x, A_y, A_ψ) = ([`SwingAmplitude::sagittal`], [`SwingAmplitude::lateral`],
+//! [`SwingAmplitude::rotational`]). The sagittal amplitude drives leg **pitch** (Eq. 11),
+//! the lateral amplitude leg **roll** and the lateral pushout K6 (Eq. 10): the paper's
+//! Motion Generator section labels them the other way round, its Footstep Control
+//! section (Eqs. 32–33) and the reference implementation this way.
+
+use super::MotionConfig;
+use crate::joints::Side;
+use crate::math::{self, PI};
+use crate::motion::phase::sanitize_phase;
+
+/// The swing amplitude A (dimensionless; 1 = the gait's full nominal step in that
+/// direction; in the undisturbed case A equals the walking command V̌).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct SwingAmplitude {
+    /// A_x: sagittal amplitude (positive = forward), drives leg pitch (Eq. 11).
+    pub sagittal: f32,
+    /// A_y: lateral amplitude (positive = to the left), drives leg roll (Eq. 10).
+    pub lateral: f32,
+    /// A_ψ: rotational amplitude, drives leg yaw (Eq. 12). Sign: see [`leg_swing`].
+    pub rotational: f32,
+}
+
+impl SwingAmplitude {
+    /// The zero amplitude (stepping in place).
+    pub const ZERO: SwingAmplitude = SwingAmplitude {
+        sagittal: 0.0,
+        lateral: 0.0,
+        rotational: 0.0,
+    };
+
+    /// ‖A‖∞ = max(|A_x|, |A_y|, |A_ψ|) (used by Eq. 7). NaN components count as 0.
+    pub fn inf_norm(&self) -> f32 {
+        let a = math::abs(math::finite_or(self.sagittal, 0.0));
+        let b = math::abs(math::finite_or(self.lateral, 0.0));
+        let c = math::abs(math::finite_or(self.rotational, 0.0));
+        let ab = if a > b { a } else { b };
+        if ab > c { ab } else { c }
+    }
+
+    /// Each component made finite (NaN/±∞ → 0: stop in that direction) and clamped
+    /// into [−`max_amplitude`, `max_amplitude`] (a non-finite or negative bound acts as 0).
+    pub fn sanitized(&self, max_amplitude: f32) -> SwingAmplitude {
+        let m = if max_amplitude.is_finite() && max_amplitude > 0.0 {
+            max_amplitude
+        } else {
+            0.0
+        };
+        let f = |x: f32| math::clamp(math::finite_or(x, 0.0), -m, m);
+        SwingAmplitude {
+            sagittal: f(self.sagittal),
+            lateral: f(self.lateral),
+            rotational: f(self.rotational),
+        }
+    }
+
+    /// Moves `self` toward `target` by at most `max_change` per component (slew limit).
+    pub fn approach(&self, target: &SwingAmplitude, max_change: f32) -> SwingAmplitude {
+        let m = if max_change.is_finite() && max_change > 0.0 {
+            max_change
+        } else {
+            0.0
+        };
+        let f = |from: f32, to: f32| from + math::clamp(to - from, -m, m);
+        SwingAmplitude {
+            sagittal: f(self.sagittal, target.sagittal),
+            lateral: f(self.lateral, target.lateral),
+            rotational: f(self.rotational, target.rotational),
+        }
+    }
+}
+
+/// Eq. (8): the left leg's phase μ_l = μ + π for μ ≤ 0, μ − π otherwise (rad, in
+/// [−π, π]). Non-finite μ counts as 0.
+pub fn left_leg_phase(phase: f32) -> f32 {
+    let phase = sanitize_phase(phase);
+    if phase <= 0.0 { phase + PI } else { phase - PI }
+}
+
+/// A leg's own phase: μ_r = μ (right), μ_l = Eq. (8) (left).
+pub fn leg_phase(side: Side, phase: f32) -> f32 {
+    match side {
+        Side::Right => sanitize_phase(phase),
+        Side::Left => left_leg_phase(phase),
+    }
+}
+
+/// Eq. (7): leg lifting, the gait offset of the leg extension η (dimensionless).
+///
+/// η = sin(μ)·(K1 + K3‖A‖∞) in support (μ ≤ 0: a push, η ≤ 0 for K1, K3 ≥ 0) and
+/// sin(μ)·(K2 + K4‖A‖∞) in swing (μ > 0: the lift). `leg_phase` is the leg's own phase.
+pub fn leg_lift(leg_phase: f32, amplitude: &SwingAmplitude, config: &MotionConfig) -> f32 {
+    let leg_phase = sanitize_phase(leg_phase);
+    leg_lift_with_sine(
+        leg_phase,
+        math::sin(leg_phase),
+        amplitude.inf_norm(),
+        config,
+    )
+}
+
+/// Eq. (7) with sin(μ) supplied (the two legs' sines differ only in sign, Eq. 8).
+pub(crate) fn leg_lift_with_sine(
+    leg_phase: f32,
+    sin_leg_phase: f32,
+    amplitude_inf_norm: f32,
+    config: &MotionConfig,
+) -> f32 {
+    let (height, gain) = if leg_phase <= 0.0 {
+        (config.support_push_height, config.support_push_gain)
+    } else {
+        (config.swing_lift_height, config.swing_lift_gain)
+    };
+    sin_leg_phase * (height + gain * amplitude_inf_norm)
+}
+
+/// Smallest swing window K_μ1 − K_μ0 (rad) that [`unit_swing`] accepts.
+pub const MIN_SWING_WINDOW: f32 = 1.0e-3;
+
+/// Eq. (9): the unit swing oscillator ζ(μ) ∈ [−1, 1] at a leg's own phase μ.
+///
+/// Linear from −1 (at K_μ1) up to +1 (at K_μ0, wrapping through ±π) during support and
+/// double support, then a half cosine from +1 down to −1 over the swing window
+/// [K_μ0, K_μ1). Continuous everywhere, including at ±π; the last case is closed at π.
+/// `swing_start` = K_μ0, `swing_end` = K_μ1 (rad). If they are not finite with
+/// −π < K_μ0 < K_μ1 < π and K_μ1 − K_μ0 ≥ [`MIN_SWING_WINDOW`] (a validated config always
+/// is), the oscillator falls back to K_μ0 = 0, K_μ1 = π/2. Non-finite μ counts as 0.
+/// Cost: at most one `cos`.
+pub fn unit_swing(leg_phase: f32, swing_start: f32, swing_end: f32) -> f32 {
+    let mu = sanitize_phase(leg_phase);
+    let valid = swing_start.is_finite()
+        && swing_end.is_finite()
+        && swing_start > -PI
+        && swing_end < PI
+        && swing_end - swing_start >= MIN_SWING_WINDOW;
+    let (k0, k1) = if valid {
+        (swing_start, swing_end)
+    } else {
+        (0.0, 0.5 * PI)
+    };
+    // Both denominators are ≥ MIN_SWING_WINDOW for valid (k0, k1).
+    let linear_span = 2.0 * PI - k1 + k0;
+    let zeta = if mu < k0 {
+        2.0 * (mu + 2.0 * PI - k1) / linear_span - 1.0
+    } else if mu < k1 {
+        math::cos(PI * (mu - k0) / (k1 - k0))
+    } else {
+        2.0 * (mu - k1) / linear_span - 1.0
+    };
+    math::clamp(zeta, -1.0, 1.0)
+}
+
+/// The leg-angle gait offsets of one leg (rad, robot frame, not mirrored).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct LegSwing {
+    /// Leg roll offset (rad, positive moves the foot left).
+    pub roll: f32,
+    /// Leg pitch offset (rad, positive moves the foot backward).
+    pub pitch: f32,
+    /// Leg yaw offset (rad, positive turns the toes left).
+    pub yaw: f32,
+}
+
+/// Eqs. (10)–(12): leg swing, from the unit swing ζ at the leg's own phase.
+///
+/// - Eq. 10: roll  = −ζ·A_y·K5 − λ·max(|A_y|·K6, |A_ψ|·K7)
+/// - Eq. 11: pitch =  ζ·A_x·K8
+/// - Eq. 12: yaw   =  ζ·A_ψ·K9 − λ·|A_ψ|·K10
+///
+/// λ = `side.sign()` (left −1, right +1), so the pushouts spread the legs outward (roll)
+/// and turn the toes outward (yaw, a "V"). With A_x > 0 the swing ends (ζ = −1) with
+/// negative pitch, the foot in front; with A_y > 0 the swing ends with positive roll,
+/// the foot to the left. Eq. 12 is implemented as printed: with A_ψ > 0 the swing ends
+/// with *negative* yaw (toes right) and the stance foot turns toes-left relative to the
+/// trunk during support, so under the `crate::joints` conventions (positive yaw = toes
+/// left) A_ψ > 0 turns the robot **clockwise**. Eq. 10's sign pattern would put a minus
+/// on ζ·A_ψ·K9 for a counter-clockwise A_ψ; the footstep controller must use this sign.
+/// Inputs are used as given (sanitize the amplitude first); `zeta` is clamped to [−1, 1].
+pub fn leg_swing(
+    side: Side,
+    zeta: f32,
+    amplitude: &SwingAmplitude,
+    config: &MotionConfig,
+) -> LegSwing {
+    let zeta = math::clamp(zeta, -1.0, 1.0);
+    let lambda = side.sign();
+    let lateral_pushout = math::abs(amplitude.lateral) * config.lateral_pushout_gain;
+    let rotational_pushout = math::abs(amplitude.rotational) * config.rotational_pushout_gain;
+    let pushout = if lateral_pushout > rotational_pushout {
+        lateral_pushout
+    } else {
+        rotational_pushout
+    };
+    LegSwing {
+        roll: -zeta * amplitude.lateral * config.lateral_swing_gain - lambda * pushout,
+        pitch: zeta * amplitude.sagittal * config.sagittal_swing_gain,
+        yaw: zeta * amplitude.rotational * config.rotational_swing_gain
+            - lambda * math::abs(amplitude.rotational) * config.rotational_v_pushout_gain,
+    }
+}
+
+/// Antagonistic arm swing (Section 4.2.3): the arm pitch offset (rad) of one arm.
+///
+/// arm pitch = `arm_swing_gain`·ζ(μ_opposite)·A_x, where ζ is the unit swing of the
+/// **opposite** leg (the right arm uses the left leg's phase and vice versa). Arm pitch
+/// has the leg pitch's sign convention (positive = hand backward), so the arm swings
+/// forward exactly while the opposite leg does (Eq. 11 with the same ζ).
+pub fn arm_swing_pitch(
+    zeta_opposite_leg: f32,
+    amplitude: &SwingAmplitude,
+    config: &MotionConfig,
+) -> f32 {
+    config.arm_swing_gain * math::clamp(zeta_opposite_leg, -1.0, 1.0) * amplitude.sagittal
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn cfg() -> MotionConfig {
+        MotionConfig::default()
+    }
+
+    fn zeta(mu: f32) -> f32 {
+        let c = cfg();
+        unit_swing(mu, c.swing_start_phase, c.swing_end_phase)
+    }
+
+    #[test]
+    fn eq9_is_continuous_at_its_breakpoints_and_at_pi() {
+        let c = cfg();
+        let eps = 1e-4f32;
+        for &k in &[c.swing_start_phase, c.swing_end_phase] {
+            let jump = (zeta(k - eps) - zeta(k)).abs() + (zeta(k + eps) - zeta(k)).abs();
+            assert!(jump < 1e-3, "jump {jump} at {k}");
+        }
+        assert!((zeta(c.swing_start_phase) - 1.0).abs() < 1e-6);
+        assert!((zeta(c.swing_end_phase) + 1.0).abs() < 1e-6);
+        assert!((zeta(PI) - zeta(-PI)).abs() < 1e-5);
+        assert!((zeta(PI - eps) - zeta(-PI + eps)).abs() < 1e-3);
+        // Lipschitz: no jump anywhere on a fine grid.
+        let max_slope = (PI / (c.swing_end_phase - c.swing_start_phase))
+            .max(2.0 / (2.0 * PI - c.swing_end_phase + c.swing_start_phase));
+        let n = 20_000;
+        for i in 0..n {
+            let a = -PI + 2.0 * PI * i as f32 / n as f32;
+            let b = -PI + 2.0 * PI * (i + 1) as f32 / n as f32;
+            assert!((zeta(b) - zeta(a)).abs() <= max_slope * (b - a) * 1.01 + 1e-6);
+        }
+    }
+
+    #[test]
+    fn eq9_shape_swings_forward_then_returns_linearly() {
+        let c = cfg();
+        let mut prev = zeta(c.swing_start_phase);
+        let mut mu = c.swing_start_phase;
+        while mu < c.swing_end_phase {
+            let z = zeta(mu);
+            assert!(z <= prev + 1e-6, "decreasing during the swing");
+            prev = z;
+            mu += 0.01;
+        }
+        // Outside the swing window it increases (wrapping through ±π).
+        let mut mu = c.swing_end_phase;
+        let mut prev = -1.0;
+        for _ in 0..((2.0 * PI - (c.swing_end_phase - c.swing_start_phase)) / 0.01) as usize {
+            let z = zeta(crate::math::wrap_angle(mu));
+            assert!(z >= prev - 1e-5);
+            prev = z;
+            mu += 0.01;
+        }
+    }
+
+    #[test]
+    fn eq7_lifts_in_swing_and_pushes_in_support_with_the_inf_norm() {
+        let mut c = cfg();
+        c.support_push_height = 0.01;
+        let a = SwingAmplitude {
+            sagittal: 0.3,
+            lateral: -0.8,
+            rotational: 0.1,
+        };
+        assert_eq!(a.inf_norm(), 0.8);
+        for i in 1..100 {
+            let mu = PI * i as f32 / 100.0;
+            assert!(leg_lift(mu, &a, &c) > 0.0);
+            assert!(leg_lift(-mu, &a, &c) < 0.0);
+        }
+        let top = leg_lift(PI / 2.0, &a, &c);
+        assert!((top - (c.swing_lift_height + c.swing_lift_gain * 0.8)).abs() < 1e-6);
+        for &mu in &[0.0, PI, -PI] {
+            assert!(leg_lift(mu, &a, &c).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn eq8_left_phase_is_shifted_by_pi() {
+        for i in -100..=100 {
+            let mu = PI * i as f32 / 100.0;
+            let l = left_leg_phase(mu);
+            assert!((-PI..=PI).contains(&l));
+            assert!((crate::math::wrap_angle(l - mu - PI)).abs() < 1e-5);
+            // Exactly one leg is in support (own phase ≤ 0), except at the exchanges.
+            if mu != 0.0 && mu.abs() != PI {
+                assert!((mu <= 0.0) != (l <= 0.0));
+            }
+        }
+    }
+
+    #[test]
+    fn forward_amplitude_puts_the_swing_foot_in_front() {
+        let c = cfg();
+        let a = SwingAmplitude {
+            sagittal: 0.7,
+            ..SwingAmplitude::ZERO
+        };
+        for side in [Side::Left, Side::Right] {
+            let end = leg_swing(side, zeta(c.swing_end_phase), &a, &c);
+            let start = leg_swing(side, zeta(c.swing_start_phase), &a, &c);
+            assert!(end.pitch < 0.0, "negative pitch = foot forward");
+            assert!(start.pitch > 0.0, "lifted from behind");
+            // During support the foot moves backward (pitch rises) under the trunk.
+            let mid_support = leg_swing(side, zeta(-PI / 2.0), &a, &c);
+            assert!(mid_support.pitch > end.pitch && mid_support.pitch < start.pitch);
+        }
+    }
+
+    /// Lateral foot position relative to the trunk (rad of roll ≈ y / leg length).
+    fn width(c: &MotionConfig, a: &SwingAmplitude, mu: f32) -> f32 {
+        let left = leg_swing(Side::Left, zeta(left_leg_phase(mu)), a, c).roll;
+        let right = leg_swing(Side::Right, zeta(mu), a, c).roll;
+        left - right
+    }
+
+    #[test]
+    fn leftward_amplitude_widens_on_the_left_swing_and_narrows_back_on_the_right() {
+        let c = cfg();
+        let a = SwingAmplitude {
+            lateral: 0.6,
+            ..SwingAmplitude::ZERO
+        };
+        // Left swing: left own phase in (0, π) ⇔ μ ∈ (−π, 0), ending with the landing at 0.
+        let before_left_swing = width(&c, &a, -PI);
+        let after_left_swing = width(&c, &a, 0.0);
+        let after_right_swing = width(&c, &a, PI);
+        let pushout_width = 2.0 * a.lateral * c.lateral_pushout_gain;
+        assert!(after_left_swing > before_left_swing + 0.1 * a.lateral * c.lateral_swing_gain);
+        assert!(
+            after_left_swing > pushout_width,
+            "the left step widens beyond the pushout width"
+        );
+        // The right step narrows the stance back to the width before the left step (the
+        // gait is periodic, so "returns" is exact). With the printed Eq. 10 that width is
+        // the pushout width minus the swing term: the stance oscillates about the
+        // pushout width, it does not rest on it.
+        assert!(after_right_swing < after_left_swing - 0.1 * a.lateral * c.lateral_swing_gain);
+        assert!(
+            (after_right_swing - before_left_swing).abs() < 1e-6,
+            "the right step returns"
+        );
+        assert!((0.5 * (after_left_swing + after_right_swing) - pushout_width).abs() < 1e-6);
+        // The left foot lands to the left (positive roll), the right swing ends left too.
+        let left_end = leg_swing(Side::Left, zeta(c.swing_end_phase), &a, &c);
+        let right_start = leg_swing(Side::Right, zeta(c.swing_start_phase), &a, &c);
+        let right_end = leg_swing(Side::Right, zeta(c.swing_end_phase), &a, &c);
+        assert!(left_end.roll > 0.0);
+        assert!(
+            right_end.roll > right_start.roll,
+            "the right foot follows to the left"
+        );
+        // Pushout spreads both legs outward, mirrored by λ.
+        let still = SwingAmplitude {
+            lateral: 0.6,
+            ..SwingAmplitude::ZERO
+        };
+        let l = leg_swing(Side::Left, 0.0, &still, &c);
+        let r = leg_swing(Side::Right, 0.0, &still, &c);
+        assert!(l.roll > 0.0 && r.roll < 0.0 && (l.roll + r.roll).abs() < 1e-7);
+    }
+
+    #[test]
+    fn positive_rotational_amplitude_turns_clockwise_as_printed() {
+        // Documents Eq. 12's sign under the crate's conventions (see `leg_swing`).
+        let c = cfg();
+        let a = SwingAmplitude {
+            rotational: 0.5,
+            ..SwingAmplitude::ZERO
+        };
+        let start = leg_swing(Side::Left, zeta(c.swing_start_phase), &a, &c);
+        let end = leg_swing(Side::Left, zeta(c.swing_end_phase), &a, &c);
+        assert!(
+            end.yaw < start.yaw,
+            "swing foot lands toes-right of where it lifted"
+        );
+        // V pushout: toes outward on both sides.
+        let l = leg_swing(Side::Left, 0.0, &a, &c);
+        let r = leg_swing(Side::Right, 0.0, &a, &c);
+        assert!(l.yaw > 0.0 && r.yaw < 0.0);
+    }
+
+    #[test]
+    fn arms_swing_forward_with_the_opposite_leg() {
+        let c = cfg();
+        let a = SwingAmplitude {
+            sagittal: 1.0,
+            ..SwingAmplitude::ZERO
+        };
+        for i in 0..200 {
+            let mu0 = -PI + 2.0 * PI * i as f32 / 200.0;
+            let mu1 = mu0 + 0.01;
+            let dleg = leg_swing(Side::Left, zeta(left_leg_phase(mu1)), &a, &c).pitch
+                - leg_swing(Side::Left, zeta(left_leg_phase(mu0)), &a, &c).pitch;
+            let darm = arm_swing_pitch(zeta(left_leg_phase(mu1)), &a, &c)
+                - arm_swing_pitch(zeta(left_leg_phase(mu0)), &a, &c);
+            assert!(dleg * darm >= 0.0, "right arm moves with the left leg");
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn unit_swing_is_bounded_for_any_input(mu in any::<f32>(), k0 in any::<f32>(), k1 in any::<f32>()) {
+            let z = unit_swing(mu, k0, k1);
+            prop_assert!(z.is_finite() && (-1.0..=1.0).contains(&z));
+            let z = unit_swing(mu, 0.6, PI - 0.25);
+            prop_assert!(z.is_finite() && (-1.0..=1.0).contains(&z));
+        }
+    }
+}
