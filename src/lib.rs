@@ -7,10 +7,13 @@
 //! - [`core`] — `capture-step-core`, the `no_std` controller;
 //! - [`pendulum_world`] — an exact linear-inverted-pendulum biped (host only) to test the
 //!   footstep controller against, with pushes, an open-loop baseline and the
-//!   capturability bound.
+//!   capturability bound;
+//! - [`synthetic`] — a kinematic robot that turns the controller's targets into sensor
+//!   data, for regression traces and benchmarks.
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
 pub use capture_step_core as core;
 
 pub mod pendulum_world;
+pub mod synthetic;

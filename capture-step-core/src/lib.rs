@@ -3,10 +3,16 @@
 //! The `no_std`, allocation-free core of the Capture Step Framework (Missura, Bennewitz,
 //! Behnke, *Capture Steps: Robust Walking for Humanoid Robots*, IJHR 2020).
 //!
-//! The crate mirrors the paper's Fig. 1:
+//! One call per control cycle, [`Controller::tick`]: measured joint angles and IMU in,
+//! joint position targets out. Behind it, the crate mirrors the paper's Fig. 1:
+//! - [`estimation`] — Section 5: attitude, forward kinematics and the tilted pose,
+//!   support-foot detection, the CoM state;
 //! - [`footstep`] — Section 6: the linear inverted pendulum (Eqs. 13–20), the reference
 //!   trajectory (Eqs. 21–23), the predictive filter (Eqs. 24–26), balance control
-//!   (Eqs. 27–34) and Algorithm 6.1, [`footstep::FootstepController`].
+//!   (Eqs. 27–34) and Algorithm 6.1, [`footstep::FootstepController`];
+//! - [`motion`] — Section 4: the motion phase (Eq. 6), leg and arm interfaces
+//!   (Eqs. 1–5), leg lifting and swing (Eqs. 7–12), halt pose, blending and limits;
+//! - [`controller`] — the loop, the modes and the bad-input policy.
 //!
 //! Everything is `f32`; every transcendental and square root goes through [`math`]
 //! (`libm`, or deterministic `f32` kernels), so the same inputs give bit-identical
@@ -29,6 +35,7 @@ extern crate std;
 
 pub mod config;
 pub mod config_error;
+pub mod controller;
 pub mod estimation;
 pub mod footstep;
 pub mod joints;
@@ -37,4 +44,9 @@ pub mod motion;
 
 pub use config::Config;
 pub use config_error::{ConfigError, ConfigErrorReason};
+pub use controller::{
+    Controller, ControllerConfig, Faults, JointTargets, Mode, Sensors, Telemetry,
+};
+pub use estimation::ImuReading;
+pub use footstep::Command;
 pub use joints::{JointArray, JointId, Side};

@@ -511,6 +511,16 @@ impl MotionGenerator {
         self.phase
     }
 
+    /// The leg in support at the current phase (the right while μ ≤ 0).
+    pub fn support_side(&self) -> Side {
+        support_side(self.phase)
+    }
+
+    /// Gait time since the motion phase last crossed an exchange, s.
+    pub fn time_since_exchange(&self) -> f32 {
+        self.time_since_exchange
+    }
+
     /// Current gait weight w ∈ [0, 1].
     pub fn gait_weight(&self) -> f32 {
         halt::smoothstep(self.blend_progress)

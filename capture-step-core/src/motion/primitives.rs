@@ -175,16 +175,16 @@ pub struct LegSwing {
 ///
 /// - Eq. 10: roll  = −ζ·A_y·K5 − λ·max(|A_y|·K6, |A_ψ|·K7)
 /// - Eq. 11: pitch =  ζ·A_x·K8
-/// - Eq. 12: yaw   =  ζ·A_ψ·K9 − λ·|A_ψ|·K10
+/// - Eq. 12: yaw   = −ζ·A_ψ·K9 − λ·|A_ψ|·K10  (sign of the first term: see below)
 ///
 /// λ = `side.sign()` (left −1, right +1), so the pushouts spread the legs outward (roll)
 /// and turn the toes outward (yaw, a "V"). With A_x > 0 the swing ends (ζ = −1) with
 /// negative pitch, the foot in front; with A_y > 0 the swing ends with positive roll,
-/// the foot to the left. Eq. 12 is implemented as printed: with A_ψ > 0 the swing ends
-/// with *negative* yaw (toes right) and the stance foot turns toes-left relative to the
-/// trunk during support, so under the `crate::joints` conventions (positive yaw = toes
-/// left) A_ψ > 0 turns the robot **clockwise**. Eq. 10's sign pattern would put a minus
-/// on ζ·A_ψ·K9 for a counter-clockwise A_ψ; the footstep controller must use this sign.
+/// the foot to the left; with A_ψ > 0 the swing ends with positive yaw, toes left, and
+/// the robot turns **counter-clockwise**, the sign of the command V̌_ψ. Eq. 12 prints
+/// +ζ·A_ψ·K9, which under the `crate::joints` conventions (positive yaw = toes left)
+/// turns clockwise for A_ψ > 0; the code follows Eq. 10's sign pattern instead
+/// (`docs/paper-notes.md`, M3).
 /// Inputs are used as given (sanitize the amplitude first); `zeta` is clamped to [−1, 1].
 pub fn leg_swing(
     side: Side,
@@ -204,7 +204,7 @@ pub fn leg_swing(
     LegSwing {
         roll: -zeta * amplitude.lateral * config.lateral_swing_gain - lambda * pushout,
         pitch: zeta * amplitude.sagittal * config.sagittal_swing_gain,
-        yaw: zeta * amplitude.rotational * config.rotational_swing_gain
+        yaw: -zeta * amplitude.rotational * config.rotational_swing_gain
             - lambda * math::abs(amplitude.rotational) * config.rotational_v_pushout_gain,
     }
 }
@@ -390,8 +390,8 @@ mod tests {
     }
 
     #[test]
-    fn positive_rotational_amplitude_turns_clockwise_as_printed() {
-        // Documents Eq. 12's sign under the crate's conventions (see `leg_swing`).
+    fn positive_rotational_amplitude_turns_counter_clockwise() {
+        // Eq. 12 with Eq. 10's sign pattern (see `leg_swing`): V̌_ψ > 0 turns left.
         let c = cfg();
         let a = SwingAmplitude {
             rotational: 0.5,
@@ -400,8 +400,8 @@ mod tests {
         let start = leg_swing(Side::Left, zeta(c.swing_start_phase), &a, &c);
         let end = leg_swing(Side::Left, zeta(c.swing_end_phase), &a, &c);
         assert!(
-            end.yaw < start.yaw,
-            "swing foot lands toes-right of where it lifted"
+            end.yaw > start.yaw,
+            "swing foot lands toes-left of where it lifted"
         );
         // V pushout: toes outward on both sides.
         let l = leg_swing(Side::Left, 0.0, &a, &c);
