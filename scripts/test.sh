@@ -8,8 +8,13 @@ echo "== cargo fmt --check"
 cargo fmt --all -- --check
 echo "== cargo clippy (all targets, -D warnings)"
 cargo clippy --workspace --all-targets -- -D warnings
+echo "== cargo clippy with the optional features"
+cargo clippy -p capture-step-core --all-targets --features serde -- -D warnings
 echo "== cargo test"
 cargo test --workspace
+echo "== golden trace: unoptimised and release builds give the stored bits"
+cargo test --profile debug-check --test golden_trace
+cargo test --release --test golden_trace
 echo "== cargo doc (warnings are errors)"
 RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps
 echo "== capture-step-core for thumbv7em-none-eabihf (no_std, no alloc)"

@@ -14,6 +14,8 @@ use crate::motion::MotionConfig;
 /// parameter (`"footstep.lateral_apex_distance"`, `"motion.swing_start_phase"`, …) and
 /// the reason.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Config {
     /// Footstep Control (Section 6).
     pub footstep: FootstepConfig,

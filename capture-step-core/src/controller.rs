@@ -119,6 +119,7 @@ impl Faults {
 /// Parameters of the controller's own logic (the blocks have their own configs).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct ControllerConfig {
     /// Largest increase of V̌_x per second while it is positive (speeding up forward), 1/s.
     pub forward_acceleration: f32,
@@ -281,6 +282,7 @@ pub struct Telemetry {
 /// # Ok::<(), capture_step_core::ConfigError>(())
 /// ```
 #[derive(Clone, Debug)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Controller {
     config: Config,
     estimator: StateEstimator,

@@ -144,6 +144,7 @@ impl JointId {
 /// A fixed-size array with one value per joint, indexed by [`JointId`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct JointArray<T>(pub [T; JOINT_COUNT]);
 
 impl<T: Copy> JointArray<T> {

@@ -30,8 +30,9 @@
     )
 )]
 
+// Tests may use the standard library under this name (the crate itself never does).
 #[cfg(test)]
-extern crate std;
+extern crate std as test_std;
 
 pub mod config;
 pub mod config_error;

@@ -39,6 +39,7 @@ pub const STANDARD_GRAVITY: f32 = 9.806_65;
 
 /// One tick's IMU data.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum ImuReading {
     /// Roll and pitch reported by the IMU, rad (convention in the module docs).
     Attitude {
@@ -60,6 +61,8 @@ pub enum ImuReading {
 
 /// Which kind of [`ImuReading`] the robot delivers.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum AttitudeSource {
     /// The IMU reports roll and pitch ([`ImuReading::Attitude`]).
     ImuAttitude,
@@ -69,6 +72,8 @@ pub enum AttitudeSource {
 
 /// Attitude parameters (`estimation.attitude.*`).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct AttitudeConfig {
     /// Which reading the robot delivers; a reading of the other kind is rejected.
     pub source: AttitudeSource,
@@ -151,6 +156,7 @@ impl AttitudeConfig {
 
 /// Which faults the IMU showed this tick.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct AttitudeFaults {
     /// The reading (or part of it) was rejected.
     pub invalid: bool,
@@ -162,6 +168,7 @@ pub struct AttitudeFaults {
 
 /// Attitude output of one tick.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct AttitudeEstimate {
     /// Trunk roll, rad (always finite).
     pub roll: f32,
@@ -173,6 +180,7 @@ pub struct AttitudeEstimate {
 
 /// The attitude estimator: pass-through of a reported attitude or the Mahony filter.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct AttitudeEstimator {
     /// Estimated "up" direction (−gravity), unit, trunk frame: the filter state.
     up_in_trunk: Vec3,

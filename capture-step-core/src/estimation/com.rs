@@ -38,6 +38,7 @@ pub use crate::footstep::ComState;
 /// A horizontal frame in the ground plane of a tilted pose: origin and x-axis heading,
 /// expressed in the tilted frame `W` of [`crate::estimation::kinematics`].
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct FootstepFrame {
     /// Origin x, m, tilted frame.
     pub origin_x: f32,
@@ -98,6 +99,7 @@ impl FootstepFrame {
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 struct Sample {
     /// Time before the newest sample, s (≥ 0).
     age: f32,
@@ -110,6 +112,7 @@ struct Sample {
 /// Numerical differentiator of the CoM position (paper, Section 5.2: "the derivatives
 /// have to be determined by numerical differentiation"), see the module docs.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct ComVelocityEstimator {
     samples: [Sample; MAX_VELOCITY_WINDOW],
     len: usize,

@@ -28,6 +28,7 @@ use core::ops::{Add, Sub};
 
 /// A 3-vector of `f32` (units and frame given where it is used).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Vec3 {
     /// x component.
     pub x: f32,
@@ -106,6 +107,7 @@ impl core::ops::Sub for Vec3 {
 
 /// A 3×3 matrix of `f32`, row-major: `m[row][column]`. Used for rotations only.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Mat3 {
     /// Rows of the matrix.
     pub m: [[f32; 3]; 3],
@@ -197,6 +199,7 @@ impl Mat3 {
 /// Only the ratios matter for the paper's purposes (Section 5.1), but the CoM state is
 /// reported in metres, so use the robot's real dimensions.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct KinematicModel {
     /// Hip pitch axis to knee axis, m.
     pub thigh_length: f32,
@@ -212,6 +215,7 @@ pub struct KinematicModel {
 
 /// Pose of one foot in the trunk frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct FootPose {
     /// Sole centre, m, trunk frame.
     pub sole_position: Vec3,
@@ -221,6 +225,7 @@ pub struct FootPose {
 
 /// The kinematic model set in pose by the measured joint angles, trunk frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct PosedModel {
     /// Left foot, trunk frame.
     pub left_foot: FootPose,
@@ -317,6 +322,7 @@ pub fn tilt_rotation(roll: f32, pitch: f32) -> Mat3 {
 /// The tilted whole-body pose (paper, Section 5.1), in the tilted frame `W` whose
 /// origin is the pivot foot's sole centre (see the module docs).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct TiltedPose {
     /// The foot the model was rotated about (the support foot).
     pub pivot: Side,

@@ -47,6 +47,8 @@ use support::SupportDetector;
 
 /// Parameters of the state estimation (`estimation.*`). Lengths in m, times in s.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct EstimationConfig {
     /// Hip pitch axis to knee axis, m.
     pub thigh_length: f32,
@@ -219,6 +221,7 @@ impl EstimationFaults {
 
 /// One tick's sensor data.
 #[derive(Clone, Copy, Debug)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct EstimationInput<'a> {
     /// Measured joint angles q̂, rad (only the legs are used).
     pub joint_angles: &'a JointArray<f32>,
@@ -230,6 +233,7 @@ pub struct EstimationInput<'a> {
 
 /// The output of one tick: the paper's c and λ plus diagnostics. Every field is finite.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Estimate {
     /// CoM state c = (c_x, ċ_x, c_y, ċ_y): m and m/s, footstep frame.
     pub com: ComState,
@@ -268,6 +272,7 @@ const LEG_JOINTS: [JointId; 12] = [
 
 /// The State Estimation module of the Capture Step Framework (paper, Section 5).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct StateEstimator {
     attitude: AttitudeEstimator,
     support: SupportDetector,
@@ -601,7 +606,7 @@ mod tests {
     use super::testkit::{self, Geometry, Scene};
     use super::*;
     use proptest::prelude::*;
-    use std::vec::Vec;
+    use test_std::vec::Vec as List;
 
     fn flat(x: f64, y: f64, z: f64, yaw: f64) -> ([f64; 3], [[f64; 3]; 3]) {
         ([x, y, z], testkit::rz(yaw))
@@ -780,13 +785,13 @@ mod tests {
     }
 
     /// Runs the swaying scene; returns per tick (estimated v, true v at the window centre).
-    fn run_sway(quantise: bool, attitude_noise: f64) -> Vec<([f64; 2], [f64; 2])> {
+    fn run_sway(quantise: bool, attitude_noise: f64) -> List<([f64; 2], [f64; 2])> {
         let cfg = EstimationConfig::default();
         let g = Geometry::from_config(&cfg);
         let count = 2.0 * core::f64::consts::PI / 4096.0;
         let mut rng = XorShift(0x9e37_79b9);
         let mut est = StateEstimator::new(&cfg).unwrap();
-        let mut out = Vec::new();
+        let mut out = List::new();
         let lag = (cfg.velocity_window as f64 - 1.0) / 2.0 * DT;
         for k in 0..300 {
             let t = k as f64 * DT;
@@ -873,7 +878,7 @@ mod tests {
                 }
             }
             let rms = libm::sqrt(sq / (2.0 * samples.len() as f64));
-            std::println!(
+            test_std::println!(
                 "{label}: worst {worst:.4} (bound {worst_bound:.4}) rms {rms:.4} (bound {rms_bound:.4}) m/s"
             );
             assert!(
@@ -1031,7 +1036,7 @@ mod tests {
             (exchanges - steps).abs() <= 1,
             "{exchanges} exchanges for {steps} steps"
         );
-        std::println!(
+        test_std::println!(
             "walking: worst velocity error {worst:.5} m/s, at exchanges {worst_at_exchange:.5} m/s"
         );
         // The lag-compensated LS slope of a smooth motion: only the cubic term and the

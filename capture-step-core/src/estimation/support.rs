@@ -15,6 +15,7 @@ use crate::math;
 
 /// The support-foot detector of Section 5.3.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct SupportDetector {
     support: Side,
     locked: bool,

@@ -42,6 +42,7 @@ pub enum SagittalStepStrategy {
 
 /// Everything balance control needs besides the state.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct BalanceParams {
     /// The pendulum constant and reference-trajectory shape.
     pub shape: ReferenceShape,

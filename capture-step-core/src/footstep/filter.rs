@@ -9,6 +9,7 @@ use crate::math;
 
 /// Parameters of the predictive filter.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct FilterParams {
     /// C, 1/s.
     pub pendulum_constant: f32,

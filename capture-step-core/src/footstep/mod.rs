@@ -35,6 +35,7 @@ use reference::{NominalStepTimer, ReferenceShape};
 /// velocity 0.25 m/s.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct FootstepConfig {
     /// C: pendulum constant of ẍ = C²x (Eq. 13), 1/s. Fitted, not √(g/h).
     pub pendulum_constant: f32,
@@ -329,6 +330,7 @@ const PLAUSIBLE_VELOCITY: f32 = 20.0;
 /// Algorithm 6.1, once per control period, with its state: the predictive filter's
 /// model, the nominal step timer Ť, and the last support foot and output.
 #[derive(Clone, Copy, Debug)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct FootstepController {
     config: FootstepConfig,
     filter: PredictiveFilter,

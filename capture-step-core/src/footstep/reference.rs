@@ -43,6 +43,7 @@ impl Command {
 
 /// The pendulum and reference-trajectory parameters (Fig. 7), SI units.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct ReferenceShape {
     /// C, 1/s.
     pub pendulum_constant: f32,

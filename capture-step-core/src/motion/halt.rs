@@ -16,6 +16,7 @@ use crate::motion::leg_interface::{ArmInterface, LegInterface};
 /// A closed interval `[min, max]` (units of the quantity it bounds).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Interval {
     /// Lower bound.
     pub min: f32,
@@ -46,6 +47,7 @@ pub fn outward_to_robot(side: Side, outward: f32) -> f32 {
 /// The halt (standing) pose in interface space. "Outward" values are mirrored per side.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct HaltPose {
     /// Leg extension η (dimensionless, [0, 1]).
     pub leg_extension: f32,
@@ -108,6 +110,7 @@ impl HaltPose {
 /// Soft limits in interface space ("outward" ones mirrored per side).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct InterfaceLimits {
     /// Leg extension η (dimensionless, within [0, 1]).
     pub leg_extension: Interval,
@@ -178,6 +181,7 @@ impl InterfaceLimits {
 /// Hard per-joint limits (rad), the final guard on every output.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct JointLimits {
     /// Smallest allowed angle of each joint (rad).
     pub min: JointArray<f32>,

@@ -35,6 +35,7 @@ use primitives::{
 /// Motion Generator configuration. Paper symbols are given for each parameter.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct MotionConfig {
     /// K1: leg-extension push during support (dimensionless η, ≥ 0; Eq. 7).
     pub support_push_height: f32,
@@ -589,7 +590,7 @@ mod tests {
     use super::*;
     use crate::config_error::ConfigErrorReason;
     use proptest::prelude::*;
-    use std::vec::Vec;
+    use test_std::vec::Vec as List;
 
     const DT: f32 = 0.01;
 
@@ -664,10 +665,10 @@ mod tests {
             .zip(JOINT_MIN_NAMES.iter())
             .zip(JOINT_MAX_NAMES.iter())
         {
-            let name = std::format!("{j:?}");
+            let name = test_std::format!("{j:?}");
             assert!(
-                lo.ends_with(&std::format!(".min.{name}"))
-                    && hi.ends_with(&std::format!(".max.{name}"))
+                lo.ends_with(&test_std::format!(".min.{name}"))
+                    && hi.ends_with(&test_std::format!(".max.{name}"))
             );
         }
     }
@@ -790,7 +791,7 @@ mod tests {
                 1.0 / c.max_step_frequency
             };
             let mut since = 0.0f32;
-            let mut durations = Vec::new();
+            let mut durations = List::new();
             let mut last_out = None;
             for _ in 0..1000 {
                 let out = g.update(&walking(a, step - since));

@@ -173,6 +173,7 @@ pub fn advance_phase(
 mod tests {
     use super::*;
     use proptest::prelude::*;
+    use test_std::vec::Vec as List;
 
     const DT: f32 = 0.01;
     const F_MAX: f32 = 2.4;
@@ -194,14 +195,10 @@ mod tests {
     /// Runs the phase with a caller that counts the remaining time down from `step_time`
     /// after each exchange (the footstep controller's nominal behaviour), and returns the
     /// measured exchange-to-exchange durations.
-    fn half_cycle_durations(
-        step_time: f32,
-        counting_down: bool,
-        halves: usize,
-    ) -> std::vec::Vec<f32> {
+    fn half_cycle_durations(step_time: f32, counting_down: bool, halves: usize) -> List<f32> {
         let mut phase = 0.0;
         let mut since = 0.0f32;
-        let mut out = std::vec::Vec::new();
+        let mut out = List::new();
         let mut ticks = 0;
         while out.len() < halves && ticks < 100_000 {
             let t = if counting_down {

@@ -1,0 +1,475 @@
+//! `Controller::tick` as a user sees it: modes, command limits, continuity, falls, the
+//! open/closed-loop switch, and every item of the bad-input policy.
+
+use capture_step::synthetic::{SyntheticRobot, TiltBump};
+use capture_step_core::estimation::ImuReading;
+use capture_step_core::{Command, Config, Controller, Faults, JointArray, JointId, Mode, Sensors};
+use proptest::prelude::*;
+
+const DT: f32 = 0.01;
+
+struct Rig {
+    controller: Controller,
+    robot: SyntheticRobot,
+    config: Config,
+    last: JointArray<f32>,
+}
+
+impl Rig {
+    fn new() -> Self {
+        let config = Config::default();
+        Rig {
+            controller: Controller::new(&config).unwrap(),
+            robot: SyntheticRobot::new(DT, 11),
+            config,
+            last: JointArray::splat(0.0),
+        }
+    }
+
+    /// One tick with the robot's own sensors, optionally altered.
+    fn tick_with(&mut self, alter: impl FnOnce(&mut Sensors)) -> JointArray<f32> {
+        let mut s = self.robot.sensors();
+        alter(&mut s);
+        let t = self.controller.tick(&s);
+        self.check_limits(&t);
+        self.robot.actuate(&t);
+        self.last = t;
+        t
+    }
+
+    fn tick(&mut self) -> JointArray<f32> {
+        self.tick_with(|_| {})
+    }
+
+    fn check_limits(&self, t: &JointArray<f32>) {
+        let l = &self.config.motion.joint_limits;
+        for j in JointId::ALL {
+            assert!(t[j].is_finite(), "{j:?} is not finite");
+            assert!(
+                t[j] >= l.min[j] && t[j] <= l.max[j],
+                "{j:?} = {} outside its limits",
+                t[j]
+            );
+        }
+    }
+
+    fn walk_until(&mut self, mode: Mode, max_ticks: usize) -> usize {
+        for i in 0..max_ticks {
+            self.tick();
+            if self.controller.mode() == mode {
+                return i;
+            }
+        }
+        panic!(
+            "mode {mode:?} not reached within {max_ticks} ticks (at {:?})",
+            self.controller.mode()
+        );
+    }
+}
+
+fn max_change(a: &JointArray<f32>, b: &JointArray<f32>) -> f32 {
+    a.0.iter()
+        .zip(b.0.iter())
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max)
+}
+
+#[test]
+fn starts_walks_and_stops_only_at_a_support_exchange() {
+    let mut rig = Rig::new();
+    for _ in 0..50 {
+        rig.tick();
+        assert_eq!(rig.controller.mode(), Mode::Halt);
+    }
+    rig.controller.set_walking(true);
+    rig.controller.set_command(Command::new(0.5, 0.0, 0.0));
+    rig.walk_until(Mode::Starting, 2);
+    // While starting the gait steps in place.
+    assert_eq!(rig.controller.telemetry().command, Command::default());
+    rig.walk_until(Mode::Walking, 300);
+    for _ in 0..300 {
+        rig.tick();
+    }
+    assert!((rig.controller.telemetry().command.x - 0.5).abs() < 1e-6);
+    rig.controller.set_walking(false);
+    // The command ramps down first (0.5 at 0.6/s takes ~0.83 s), then the next
+    // exchange ends walking.
+    let mut ticks = 0;
+    loop {
+        rig.tick();
+        ticks += 1;
+        let t = rig.controller.telemetry();
+        if t.mode == Mode::Stopping {
+            assert!(t.command.x.abs() <= rig.config.controller.stop_threshold);
+            let at_exchange =
+                t.phase.abs() < 1e-4 || (t.phase.abs() - core::f32::consts::PI).abs() < 1e-4;
+            assert!(at_exchange, "stopping began at phase {}", t.phase);
+            break;
+        }
+        assert!(ticks < 400);
+    }
+    assert!(
+        ticks >= 80,
+        "stopped after {ticks} ticks, before the command ramped down"
+    );
+    rig.walk_until(Mode::Halt, 300);
+    // Standing again: the phase no longer moves.
+    let phase = rig.controller.telemetry().phase;
+    for _ in 0..20 {
+        rig.tick();
+    }
+    assert_eq!(rig.controller.telemetry().phase, phase);
+}
+
+#[test]
+fn the_command_respects_the_acceleration_and_norm_limits() {
+    let mut rig = Rig::new();
+    rig.controller.set_walking(true);
+    rig.walk_until(Mode::Walking, 300);
+    let c = rig.config.controller;
+    rig.controller.set_command(Command::new(1.0, 1.0, 1.0));
+    let mut last = rig.controller.telemetry().command;
+    for _ in 0..400 {
+        rig.tick();
+        let now = rig.controller.telemetry().command;
+        assert!(now.x - last.x <= c.forward_acceleration * DT + 1e-6);
+        assert!((now.y - last.y).abs() <= c.lateral_acceleration * DT + 1e-6);
+        assert!((now.yaw - last.yaw).abs() <= c.rotational_acceleration * DT + 1e-6);
+        last = now;
+    }
+    let norm = libm::sqrtf(last.x * last.x + last.y * last.y + last.yaw * last.yaw);
+    assert!((norm - c.command_norm_limit).abs() < 1e-3, "norm {norm}");
+    // Backward: the backward limit applies.
+    rig.controller.set_command(Command::new(-1.0, 0.0, 0.0));
+    for _ in 0..400 {
+        rig.tick();
+        let now = rig.controller.telemetry().command;
+        let limit = if now.x < 0.0 || last.x <= 0.0 {
+            c.backward_acceleration.max(c.forward_acceleration)
+        } else {
+            c.forward_acceleration
+        };
+        assert!((now.x - last.x).abs() <= limit * DT + 1e-6);
+        if last.x < 0.0 {
+            assert!((now.x - last.x).abs() <= c.backward_acceleration * DT + 1e-6);
+        }
+        last = now;
+    }
+    assert!(last.x < -0.5);
+}
+
+#[test]
+fn targets_are_continuous_through_start_walk_push_and_stop() {
+    // Bound: the motion generator's own continuity bound (0.1 rad per 10 ms tick, derived
+    // in motion::tests from the gains and the maximum step frequency).
+    let mut rig = Rig::new();
+    rig.robot.bump = Some(TiltBump {
+        start: 4.0,
+        duration: 0.2,
+        roll: 0.06,
+        pitch: 0.08,
+    });
+    let mut prev = rig.tick();
+    let mut worst = 0.0f32;
+    for i in 0..1500 {
+        if i == 20 {
+            rig.controller.set_walking(true);
+            rig.controller.set_command(Command::new(0.6, -0.3, 0.4));
+        }
+        if i == 900 {
+            rig.controller.set_walking(false);
+        }
+        let t = rig.tick();
+        worst = worst.max(max_change(&prev, &t));
+        prev = t;
+    }
+    assert_eq!(rig.controller.mode(), Mode::Halt);
+    assert!(worst < 0.1, "largest per-tick change {worst} rad");
+}
+
+#[test]
+fn a_fall_stops_stepping_blends_to_the_halt_pose_and_recovers_when_upright() {
+    let mut rig = Rig::new();
+    rig.controller.set_walking(true);
+    rig.controller.set_command(Command::new(0.3, 0.0, 0.0));
+    rig.walk_until(Mode::Walking, 300);
+    for _ in 0..100 {
+        rig.tick();
+    }
+    let mut prev = rig.last;
+    let tilted = |s: &mut Sensors| {
+        s.imu = ImuReading::Attitude {
+            roll: 0.1,
+            pitch: 0.9,
+        }
+    };
+    rig.tick_with(tilted);
+    assert_eq!(rig.controller.mode(), Mode::Fallen);
+    assert!(rig.controller.telemetry().faults.contains(Faults::FALLEN));
+    for _ in 0..200 {
+        let t = rig.tick_with(tilted);
+        assert!(
+            max_change(&prev, &t) < 0.1,
+            "the blend to the halt pose is smooth"
+        );
+        prev = t;
+    }
+    let t = rig.controller.telemetry();
+    assert_eq!(t.gait_weight, 0.0);
+    let phase = t.phase;
+    rig.tick_with(tilted);
+    assert_eq!(
+        rig.controller.telemetry().phase,
+        phase,
+        "no stepping while fallen"
+    );
+    // Upright again for the recovery time: back to Halt (walking must be asked again).
+    let ticks = rig.walk_until(Mode::Halt, 200);
+    assert!(ticks as f32 * DT >= rig.config.controller.fall_recovery_time - 2.0 * DT);
+    for _ in 0..50 {
+        rig.tick();
+    }
+    assert_eq!(rig.controller.mode(), Mode::Halt);
+}
+
+#[test]
+fn open_and_closed_loop_switch_at_run_time() {
+    let mut rig = Rig::new();
+    rig.controller.set_walking(true);
+    rig.controller.set_command(Command::new(0.4, 0.2, -0.3));
+    rig.walk_until(Mode::Walking, 300);
+    for _ in 0..200 {
+        rig.tick();
+    }
+    assert!(rig.controller.telemetry().closed_loop);
+    rig.controller.set_closed_loop(false);
+    for _ in 0..5 {
+        rig.tick();
+    }
+    let t = rig.controller.telemetry();
+    assert!(!t.closed_loop);
+    assert_eq!(
+        (t.amplitude.x, t.amplitude.y, t.amplitude.yaw),
+        (t.command.x, t.command.y, t.command.yaw)
+    );
+    assert_eq!(t.step_time, t.nominal_step_time);
+    rig.controller.set_closed_loop(true);
+    rig.tick();
+    assert!(rig.controller.telemetry().closed_loop);
+}
+
+fn walking_rig() -> Rig {
+    let mut rig = Rig::new();
+    rig.controller.set_walking(true);
+    rig.controller.set_command(Command::new(0.3, 0.0, 0.0));
+    rig.walk_until(Mode::Walking, 300);
+    for _ in 0..100 {
+        rig.tick();
+    }
+    rig
+}
+
+#[test]
+fn invalid_joint_angles_are_replaced_flagged_and_recovered_from() {
+    let mut rig = walking_rig();
+    for (i, bad) in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY, 1e30, 7.0, -4.0]
+        .into_iter()
+        .enumerate()
+    {
+        let joint = JointId::ALL[(i * 5) % 12];
+        for _ in 0..5 {
+            rig.tick_with(|s| s.joint_angles[joint] = bad);
+            assert!(
+                rig.controller
+                    .telemetry()
+                    .faults
+                    .contains(Faults::JOINT_ANGLE_INVALID),
+                "{bad} on {joint:?}"
+            );
+        }
+    }
+    rig.tick();
+    assert!(
+        !rig.controller
+            .telemetry()
+            .faults
+            .contains(Faults::JOINT_ANGLE_INVALID)
+    );
+    assert_eq!(rig.controller.mode(), Mode::Walking);
+}
+
+#[test]
+fn a_missing_imu_degrades_to_the_open_loop_and_recovers() {
+    let mut rig = walking_rig();
+    let timeout_ticks = (rig.config.controller.imu_fault_timeout / DT) as usize;
+    for i in 0..timeout_ticks + 20 {
+        rig.tick_with(|s| s.imu = ImuReading::Missing);
+        let t = rig.controller.telemetry();
+        assert!(t.faults.contains(Faults::IMU_MISSING));
+        let fallback = t.faults.contains(Faults::OPEN_LOOP_FALLBACK);
+        // The fallback comes after the timeout (± one tick of rounding), never before.
+        if i + 2 < timeout_ticks {
+            assert!(!fallback, "tick {i}");
+        }
+        if i > timeout_ticks + 1 {
+            assert!(fallback, "tick {i}");
+        }
+        assert_eq!(t.closed_loop, !fallback);
+    }
+    rig.tick();
+    let t = rig.controller.telemetry();
+    assert!(
+        !t.faults.contains(Faults::IMU_MISSING) && !t.faults.contains(Faults::OPEN_LOOP_FALLBACK)
+    );
+    assert!(t.closed_loop);
+}
+
+#[test]
+fn a_stuck_imu_is_flagged_stale_and_recovers() {
+    let mut rig = walking_rig();
+    let stuck = ImuReading::Attitude {
+        roll: 0.01,
+        pitch: -0.02,
+    };
+    let mut seen_stale = false;
+    for _ in 0..120 {
+        rig.tick_with(|s| s.imu = stuck);
+        seen_stale |= rig
+            .controller
+            .telemetry()
+            .faults
+            .contains(Faults::IMU_STALE);
+    }
+    assert!(seen_stale);
+    assert!(
+        rig.controller
+            .telemetry()
+            .faults
+            .contains(Faults::OPEN_LOOP_FALLBACK)
+    );
+    for _ in 0..3 {
+        rig.tick();
+    }
+    let f = rig.controller.telemetry().faults;
+    assert!(
+        !f.contains(Faults::IMU_STALE) && !f.contains(Faults::OPEN_LOOP_FALLBACK),
+        "{f:?}"
+    );
+}
+
+#[test]
+fn an_invalid_imu_reading_is_flagged() {
+    let mut rig = walking_rig();
+    for bad in [
+        ImuReading::Attitude {
+            roll: f32::NAN,
+            pitch: 0.0,
+        },
+        ImuReading::Attitude {
+            roll: 0.0,
+            pitch: 9.0,
+        },
+        ImuReading::Raw {
+            gyro: [0.0; 3],
+            accel: [0.0, 0.0, 9.81],
+        },
+    ] {
+        rig.tick_with(|s| s.imu = bad);
+        assert!(
+            rig.controller
+                .telemetry()
+                .faults
+                .contains(Faults::IMU_INVALID),
+            "{bad:?}"
+        );
+    }
+    rig.tick();
+    assert!(
+        !rig.controller
+            .telemetry()
+            .faults
+            .contains(Faults::IMU_INVALID)
+    );
+}
+
+#[test]
+fn a_jump_in_time_is_flagged_bounded_and_recovered_from() {
+    let mut rig = walking_rig();
+    for bad in [0.5f32, f32::NAN, -0.01, 0.0, f32::INFINITY, 1e30] {
+        let before = rig.controller.telemetry().phase;
+        rig.tick_with(|s| s.dt = bad);
+        let t = rig.controller.telemetry();
+        assert!(t.faults.contains(Faults::TIME_JUMP), "dt = {bad}");
+        // At most one nominal period of phase: π·f_max·ρ.
+        let max_step = core::f32::consts::PI * rig.config.motion.max_step_frequency * DT;
+        let moved = (t.phase - before).abs();
+        let moved = moved.min(2.0 * core::f32::consts::PI - moved);
+        assert!(moved <= max_step + 1e-4, "dt = {bad}: phase moved {moved}");
+        rig.tick();
+        assert!(
+            !rig.controller
+                .telemetry()
+                .faults
+                .contains(Faults::TIME_JUMP)
+        );
+    }
+    assert_eq!(rig.controller.mode(), Mode::Walking);
+}
+
+#[test]
+fn a_garbage_command_is_sanitised() {
+    let mut rig = walking_rig();
+    rig.controller
+        .set_command(Command::new(f32::NAN, 5.0, f32::NEG_INFINITY));
+    rig.tick();
+    let t = rig.controller.telemetry();
+    assert!(t.faults.contains(Faults::COMMAND_SANITIZED));
+    assert!(t.command.x.is_finite() && t.command.y.abs() <= 1.0 && t.command.yaw.abs() <= 1.0);
+}
+
+fn any_f32() -> impl Strategy<Value = f32> {
+    prop_oneof![
+        Just(f32::NAN),
+        Just(f32::INFINITY),
+        Just(-f32::INFINITY),
+        Just(1e30f32),
+        -4.0f32..4.0,
+        -0.3f32..0.3
+    ]
+}
+
+fn any_imu() -> impl Strategy<Value = ImuReading> {
+    prop_oneof![
+        Just(ImuReading::Missing),
+        (any_f32(), any_f32()).prop_map(|(roll, pitch)| ImuReading::Attitude { roll, pitch }),
+        (any_f32(), any_f32(), any_f32(), any_f32()).prop_map(|(g, a, b, c)| ImuReading::Raw {
+            gyro: [g, g, g],
+            accel: [a, b, c]
+        }),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+    #[test]
+    fn no_sensor_sequence_panics_or_leaves_the_limits(
+        garbage in proptest::collection::vec((0usize..20, any_f32(), any_imu(), any_f32(), any::<bool>()), 50..150),
+    ) {
+        let mut rig = Rig::new();
+        rig.controller.set_walking(true);
+        rig.controller.set_command(Command::new(0.5, 0.2, 0.1));
+        for (joint, value, imu, dt, corrupt) in garbage {
+            if corrupt {
+                rig.tick_with(|s| {
+                    s.joint_angles[JointId::ALL[joint]] = value;
+                    s.imu = imu;
+                    s.dt = dt;
+                });
+            } else {
+                rig.tick();
+            }
+            let t = rig.controller.telemetry();
+            prop_assert!(t.step_time.is_finite() && t.amplitude.x.is_finite() && t.phase.is_finite());
+        }
+    }
+}
