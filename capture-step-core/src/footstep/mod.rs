@@ -329,6 +329,19 @@ const PLAUSIBLE_VELOCITY: f32 = 20.0;
 
 /// Algorithm 6.1, once per control period, with its state: the predictive filter's
 /// model, the nominal step timer Ť, and the last support foot and output.
+///
+/// ```
+/// use capture_step_core::footstep::{Command, ComState, FootstepConfig, FootstepController};
+/// use capture_step_core::Side;
+///
+/// let mut controller = FootstepController::new(&FootstepConfig::default())?;
+/// // Every control period: the CoM state in the support-foot frame, and the support foot.
+/// let com = ComState { x: 0.0, vx: 0.0, y: 0.19, vy: -0.1 };
+/// let out = controller.update(Command::new(0.5, 0.0, 0.0), &com, Side::Right, None);
+/// // A and T go to the motion generator.
+/// assert!(out.step_time >= 0.0 && out.amplitude.x.is_finite());
+/// # Ok::<(), capture_step_core::ConfigError>(())
+/// ```
 #[derive(Clone, Copy, Debug)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct FootstepController {
