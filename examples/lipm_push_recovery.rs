@@ -1,7 +1,7 @@
 //! Push recovery in the pendulum world: open loop vs capture steps vs the
 //! capturability bound. Prints a table, then one JSON object as its last line.
 //!
-//! `cargo run --release --example lipm_push_recovery [-- --deadbeat] [--no-tipping-guard] [--phases N] [--foot L,W]`
+//! `cargo run --release --example lipm_push_recovery [-- --deadbeat] [--no-tipping-guard] [--phases N] [--seed S] [--foot L,W]`
 use capture_step::pendulum_world::experiment::{Direction, Experiment};
 use capture_step_core::footstep::{FootstepConfig, SagittalStepStrategy, ZmpBounds};
 
@@ -40,6 +40,11 @@ fn main() {
         }
     }
     let mut experiment = Experiment::standard(config);
+    if let Some(i) = args.iter().position(|a| a == "--seed") {
+        if let Some(n) = args.get(i + 1).and_then(|s| s.parse().ok()) {
+            experiment.seed = n;
+        }
+    }
     if let Some(i) = args.iter().position(|a| a == "--phases") {
         if let Some(n) = args.get(i + 1).and_then(|s| s.parse().ok()) {
             experiment.phases = n;

@@ -44,7 +44,10 @@ pub struct Sensors {
     pub joint_angles: JointArray<f32>,
     /// The IMU's reading this cycle.
     pub imu: ImuReading,
-    /// Time since the previous tick, s (nominally the control period).
+    /// Time since the previous tick, s (nominally the control period). State estimation
+    /// and the motion phase use it; footstep control assumes the configured period ρ
+    /// (`footstep.control_period`), so jitter is tolerated but a different loop rate
+    /// needs ρ configured to match.
     pub dt: f32,
 }
 
