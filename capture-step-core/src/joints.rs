@@ -216,28 +216,50 @@ pub struct ArmJoints {
     pub elbow: f32,
 }
 
+/// The six joints of one leg, from the hip down: hip yaw, hip roll, hip pitch, knee,
+/// ankle pitch, ankle roll.
+pub const fn leg_joint_ids(side: Side) -> [JointId; 6] {
+    use JointId::*;
+    match side {
+        Side::Left => [
+            LeftHipYaw,
+            LeftHipRoll,
+            LeftHipPitch,
+            LeftKnee,
+            LeftAnklePitch,
+            LeftAnkleRoll,
+        ],
+        Side::Right => [
+            RightHipYaw,
+            RightHipRoll,
+            RightHipPitch,
+            RightKnee,
+            RightAnklePitch,
+            RightAnkleRoll,
+        ],
+    }
+}
+
+/// The three joints of one arm: shoulder pitch, shoulder roll, elbow.
+pub const fn arm_joint_ids(side: Side) -> [JointId; 3] {
+    use JointId::*;
+    match side {
+        Side::Left => [LeftShoulderPitch, LeftShoulderRoll, LeftElbow],
+        Side::Right => [RightShoulderPitch, RightShoulderRoll, RightElbow],
+    }
+}
+
+/// The twelve leg joints, left leg first (the order of [`leg_joint_ids`]).
+pub const LEG_JOINTS: [JointId; 12] = {
+    let [a, b, c, d, e, f] = leg_joint_ids(Side::Left);
+    let [g, h, i, j, k, l] = leg_joint_ids(Side::Right);
+    [a, b, c, d, e, f, g, h, i, j, k, l]
+};
+
 impl JointArray<f32> {
     /// The leg joints of `side`.
     pub fn leg(&self, side: Side) -> LegJoints {
-        use JointId::*;
-        let [y, r, p, k, ap, ar] = match side {
-            Side::Left => [
-                LeftHipYaw,
-                LeftHipRoll,
-                LeftHipPitch,
-                LeftKnee,
-                LeftAnklePitch,
-                LeftAnkleRoll,
-            ],
-            Side::Right => [
-                RightHipYaw,
-                RightHipRoll,
-                RightHipPitch,
-                RightKnee,
-                RightAnklePitch,
-                RightAnkleRoll,
-            ],
-        };
+        let [y, r, p, k, ap, ar] = leg_joint_ids(side);
         LegJoints {
             hip_yaw: self[y],
             hip_roll: self[r],
@@ -250,25 +272,7 @@ impl JointArray<f32> {
 
     /// Writes the leg joints of `side`.
     pub fn set_leg(&mut self, side: Side, leg: LegJoints) {
-        use JointId::*;
-        let [y, r, p, k, ap, ar] = match side {
-            Side::Left => [
-                LeftHipYaw,
-                LeftHipRoll,
-                LeftHipPitch,
-                LeftKnee,
-                LeftAnklePitch,
-                LeftAnkleRoll,
-            ],
-            Side::Right => [
-                RightHipYaw,
-                RightHipRoll,
-                RightHipPitch,
-                RightKnee,
-                RightAnklePitch,
-                RightAnkleRoll,
-            ],
-        };
+        let [y, r, p, k, ap, ar] = leg_joint_ids(side);
         self[y] = leg.hip_yaw;
         self[r] = leg.hip_roll;
         self[p] = leg.hip_pitch;
@@ -279,11 +283,7 @@ impl JointArray<f32> {
 
     /// The arm joints of `side`.
     pub fn arm(&self, side: Side) -> ArmJoints {
-        use JointId::*;
-        let [p, r, e] = match side {
-            Side::Left => [LeftShoulderPitch, LeftShoulderRoll, LeftElbow],
-            Side::Right => [RightShoulderPitch, RightShoulderRoll, RightElbow],
-        };
+        let [p, r, e] = arm_joint_ids(side);
         ArmJoints {
             shoulder_pitch: self[p],
             shoulder_roll: self[r],
@@ -293,11 +293,7 @@ impl JointArray<f32> {
 
     /// Writes the arm joints of `side`.
     pub fn set_arm(&mut self, side: Side, arm: ArmJoints) {
-        use JointId::*;
-        let [p, r, e] = match side {
-            Side::Left => [LeftShoulderPitch, LeftShoulderRoll, LeftElbow],
-            Side::Right => [RightShoulderPitch, RightShoulderRoll, RightElbow],
-        };
+        let [p, r, e] = arm_joint_ids(side);
         self[p] = arm.shoulder_pitch;
         self[r] = arm.shoulder_roll;
         self[e] = arm.elbow;

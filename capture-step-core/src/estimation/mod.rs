@@ -38,7 +38,7 @@ pub use attitude::{AttitudeConfig, AttitudeSource, ImuReading};
 pub use com::ComState;
 
 use crate::config_error::{ConfigError, check};
-use crate::joints::{JointArray, JointId, Side};
+use crate::joints::{JointArray, Side};
 use crate::math;
 use attitude::AttitudeEstimator;
 use com::{ComVelocityEstimator, FootstepFrame, MAX_VELOCITY_WINDOW};
@@ -255,20 +255,7 @@ pub struct Estimate {
 }
 
 /// The twelve leg joints, the only ones the estimation uses.
-const LEG_JOINTS: [JointId; 12] = [
-    JointId::LeftHipYaw,
-    JointId::LeftHipRoll,
-    JointId::LeftHipPitch,
-    JointId::LeftKnee,
-    JointId::LeftAnklePitch,
-    JointId::LeftAnkleRoll,
-    JointId::RightHipYaw,
-    JointId::RightHipRoll,
-    JointId::RightHipPitch,
-    JointId::RightKnee,
-    JointId::RightAnklePitch,
-    JointId::RightAnkleRoll,
-];
+use crate::joints::LEG_JOINTS;
 
 /// The State Estimation module of the Capture Step Framework (paper, Section 5).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -605,6 +592,7 @@ pub(crate) mod testkit {
 mod tests {
     use super::testkit::{self, Geometry, Scene};
     use super::*;
+    use crate::joints::JointId;
     use proptest::prelude::*;
     use test_std::vec::Vec as List;
 

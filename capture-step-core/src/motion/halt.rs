@@ -9,7 +9,7 @@
 //! robot-frame value = −λ·outward (λ = −1 left, +1 right), so a positive outward roll is
 //! a positive roll on the left leg and a negative roll on the right one.
 
-use crate::joints::{JointArray, JointId, Side};
+use crate::joints::{JointArray, JointId, Side, arm_joint_ids, leg_joint_ids};
 use crate::math;
 use crate::motion::leg_interface::{ArmInterface, LegInterface};
 
@@ -200,24 +200,9 @@ impl Default for JointLimits {
             min[j] = lo;
             max[j] = hi;
         };
-        for (yaw, roll, pitch, knee, ankle_pitch, ankle_roll) in [
-            (
-                LeftHipYaw,
-                LeftHipRoll,
-                LeftHipPitch,
-                LeftKnee,
-                LeftAnklePitch,
-                LeftAnkleRoll,
-            ),
-            (
-                RightHipYaw,
-                RightHipRoll,
-                RightHipPitch,
-                RightKnee,
-                RightAnklePitch,
-                RightAnkleRoll,
-            ),
-        ] {
+        for [yaw, roll, pitch, knee, ankle_pitch, ankle_roll] in
+            [leg_joint_ids(Side::Left), leg_joint_ids(Side::Right)]
+        {
             set(yaw, -1.0, 1.0);
             set(roll, -0.8, 0.8);
             set(pitch, -1.8, 1.0);
@@ -225,10 +210,7 @@ impl Default for JointLimits {
             set(ankle_pitch, -1.6, 1.2);
             set(ankle_roll, -0.8, 0.8);
         }
-        for (pitch, roll, elbow) in [
-            (LeftShoulderPitch, LeftShoulderRoll, LeftElbow),
-            (RightShoulderPitch, RightShoulderRoll, RightElbow),
-        ] {
+        for [pitch, roll, elbow] in [arm_joint_ids(Side::Left), arm_joint_ids(Side::Right)] {
             set(pitch, -2.5, 2.5);
             set(roll, -1.5, 1.5);
             set(elbow, -2.5, 0.3);
