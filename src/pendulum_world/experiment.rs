@@ -72,7 +72,6 @@ pub struct Simulation {
     pub sensor: Sensor,
     /// The control period, s.
     pub dt: f64,
-    exchanged_last_tick: bool,
 }
 
 impl Simulation {
@@ -99,7 +98,6 @@ impl Simulation {
             walker,
             sensor,
             dt: config.control_period as f64,
-            exchanged_last_tick: false,
         })
     }
 
@@ -108,11 +106,6 @@ impl Simulation {
         let truth = Measurement {
             com: self.world.com_in_support_frame(),
             support: self.world.support,
-            time_since_exchange: if self.exchanged_last_tick {
-                self.world.last_exchange_age.map(|t| t as f32)
-            } else {
-                None
-            },
         };
         self.sensor.observe(truth)
     }
@@ -122,7 +115,6 @@ impl Simulation {
         let m = self.measurement();
         let command = self.walker.tick(&m);
         let report = self.world.advance(&command, self.dt, push);
-        self.exchanged_last_tick = report.exchanged;
         report
     }
 }

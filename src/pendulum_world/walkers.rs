@@ -17,15 +17,14 @@ use capture_step_core::footstep::{
 };
 use capture_step_core::joints::Side;
 
-/// What the controller is told each tick.
+/// What the controller is told each tick: the CoM state and the support foot, nothing
+/// else.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Measurement {
     /// CoM state in the support frame (as state estimation would report it).
     pub com: ComState,
     /// Support foot.
     pub support: Side,
-    /// On a tick where the support changed: how long before the measurement, s.
-    pub time_since_exchange: Option<f32>,
 }
 
 /// A sensor with optional latency (whole ticks) and deterministic uniform noise.
@@ -111,7 +110,7 @@ impl CaptureStepWalker {
     pub fn tick(&mut self, m: &Measurement) -> WorldCommand {
         let out = self
             .controller
-            .update(self.command, &m.com, m.support, m.time_since_exchange);
+            .update(self.command, &m.com, m.support, None);
         self.last = Some(out);
         let cfg = self.controller.config();
         let step = balance::footstep_from_amplitude(
@@ -167,7 +166,7 @@ impl OpenLoopWalker {
     pub fn tick(&mut self, m: &Measurement) -> WorldCommand {
         let out = self
             .controller
-            .update(self.command, &m.com, m.support, m.time_since_exchange);
+            .update(self.command, &m.com, m.support, None);
         self.last = Some(out);
         let c = self.controller.config().pendulum_constant;
         // Where the nominal orbit is now: the exchange state s, Ť back in time.

@@ -399,12 +399,13 @@ impl FootstepController {
     /// nominal step duration and the filter's model is relocated to the new foot (at
     /// the footstep location commanded last).
     ///
-    /// `time_since_exchange` (s) tells, on the tick a support exchange is seen, how
-    /// long before this measurement it happened (a motion generator or simulator knows
-    /// it to within a fraction of a period). With it, the filter's model is advanced in
-    /// the old frame up to the exchange and in the new one after it, and Ť starts that
-    /// much shorter. `None` (or a value outside [0, ρ]) means "at this measurement",
-    /// as the paper does. It is ignored on ticks without an exchange.
+    /// On the tick a support exchange is seen, the filter's model is advanced in the old
+    /// frame up to the exchange and in the new one after it, and Ť starts that much
+    /// shorter. When it happened is `time_since_exchange` (s before this measurement) if
+    /// given and within [0, ρ]; otherwise it is inferred from the step time commanded
+    /// last tick (an exchange commanded inside that period happened when commanded, as
+    /// the motion generator realises T); otherwise it is taken to be at this
+    /// measurement, as in the paper. Ignored on ticks without an exchange.
     ///
     /// Never panics; every output is finite, T ∈ [0, T_max],
     /// |A_x| ≤ [`FootstepConfig::max_sagittal_amplitude`].
@@ -442,6 +443,9 @@ impl FootstepController {
             (Some(last), true) => {
                 let after = match time_since_exchange {
                     Some(t) if t >= 0.0 && t <= dt => t,
+                    // Without a hint: the motion generator realises the commanded T, so an
+                    // exchange commanded to fall inside the last period happened then.
+                    _ if last.step_time > 0.0 && last.step_time <= dt => dt - last.step_time,
                     _ => 0.0,
                 };
                 self.filter
