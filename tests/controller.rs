@@ -258,6 +258,54 @@ fn open_and_closed_loop_switch_at_run_time() {
     assert!(rig.controller.telemetry().closed_loop);
 }
 
+#[test]
+fn the_open_loop_phase_keeps_the_nominal_step_duration() {
+    // The support-detection lag must not stretch the open-loop step, and no half-cycle
+    // may start at the maximum rate (the phase and state estimation resynchronise).
+    let mut rig = Rig::new();
+    rig.controller.set_closed_loop(false);
+    rig.controller.set_walking(true);
+    rig.controller.set_command(Command::new(0.3, 0.0, 0.0));
+    rig.walk_until(Mode::Walking, 300);
+    for _ in 0..200 {
+        rig.tick();
+    }
+    let nominal = {
+        let shape = rig.config.footstep.shape();
+        capture_step_core::footstep::reference::nominal_step_duration(
+            &shape,
+            &Command::new(0.3, 0.0, 0.0),
+            capture_step_core::Side::Left,
+        )
+    };
+    let mut crossings = Vec::new();
+    let mut last_phase = rig.controller.telemetry().phase;
+    let max_nominal_increment = core::f32::consts::PI * DT / nominal * 1.05;
+    for i in 0..600 {
+        rig.tick();
+        let phase = rig.controller.telemetry().phase;
+        let moved = (phase - last_phase).abs();
+        let moved = moved.min(2.0 * core::f32::consts::PI - moved);
+        assert!(
+            moved <= max_nominal_increment,
+            "tick {i}: phase moved {moved} (nominal {})",
+            max_nominal_increment / 1.05
+        );
+        if phase.abs() < 1e-4 || (phase.abs() - core::f32::consts::PI).abs() < 1e-4 {
+            crossings.push(i);
+        }
+        last_phase = phase;
+    }
+    assert!(crossings.len() >= 10);
+    for w in crossings.windows(2) {
+        let ticks = (w[1] - w[0]) as f32;
+        assert!(
+            (ticks * DT - nominal).abs() <= 1.01 * DT,
+            "half-cycle of {ticks} ticks, nominal {nominal} s"
+        );
+    }
+}
+
 fn walking_rig() -> Rig {
     let mut rig = Rig::new();
     rig.controller.set_walking(true);
@@ -472,4 +520,31 @@ proptest! {
             prop_assert!(t.step_time.is_finite() && t.amplitude.x.is_finite() && t.phase.is_finite());
         }
     }
+}
+
+#[test]
+fn inconsistent_blocks_are_rejected_with_the_parameter_named() {
+    let base = Config::default();
+    let mut c = base;
+    c.estimation.min_dt = 0.02; // above the control period: every tick a "time jump"
+    assert_eq!(
+        Controller::new(&c).err().map(|e| e.parameter),
+        Some("estimation.min_dt")
+    );
+    let mut c = base;
+    c.motion.max_step_frequency = 1.5; // cannot step at the nominal 2 steps/s
+    c.motion.nominal_step_frequency = 1.5;
+    assert_eq!(
+        Controller::new(&c).err().map(|e| e.parameter),
+        Some("motion.max_step_frequency")
+    );
+    let mut c = base;
+    c.controller.fall_recovery_tilt = 0.8; // above the fall threshold
+    let err = Controller::new(&c).err().unwrap();
+    assert_eq!(err.parameter, "controller.fall_tilt");
+    assert!(
+        err.to_string().contains("controller.fall_recovery_tilt"),
+        "{err}"
+    );
+    assert!(Controller::new(&base).is_ok());
 }

@@ -1,6 +1,6 @@
 //! The controller's configuration: every parameter, SI units, validated once.
 
-use crate::config_error::ConfigError;
+use crate::config_error::{ConfigError, check};
 use crate::controller::ControllerConfig;
 use crate::estimation::EstimationConfig;
 use crate::footstep::FootstepConfig;
@@ -35,6 +35,39 @@ impl Config {
         self.motion.validate()?;
         self.estimation.validate()?;
         self.controller.validate()?;
+        // Relations between the blocks.
+        let period = self.footstep.control_period;
+        check::not_above(
+            "estimation.min_dt",
+            self.estimation.min_dt,
+            "footstep.control_period",
+            period,
+        )?;
+        check::not_above(
+            "footstep.control_period",
+            period,
+            "estimation.max_dt",
+            self.estimation.max_dt,
+        )?;
+        check::not_above(
+            "footstep.control_period",
+            period,
+            "motion.max_tick_period",
+            self.motion.max_tick_period,
+        )?;
+        // The motion generator must be able to step as fast as the nominal gait: the
+        // shortest nominal step (walking in place, 2τ_δ) must not be shorter than
+        // 1/max_step_frequency.
+        let shape = self.footstep.shape();
+        let shortest =
+            2.0 * crate::footstep::reference::time_from_apex(&shape, shape.min_lateral_exchange);
+        if shortest * self.motion.max_step_frequency < 1.0 {
+            return Err(check::invalid(
+                "motion.max_step_frequency",
+                self.motion.max_step_frequency,
+                "must allow the nominal step: at least 1/(2·τ_δ) of the footstep reference trajectory",
+            ));
+        }
         Ok(())
     }
 }

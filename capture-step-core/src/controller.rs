@@ -15,8 +15,11 @@
 //! | input | what happens | flag |
 //! |---|---|---|
 //! | a joint angle NaN, ±inf or beyond ±`joint_angle_limit` | state estimation uses that joint's last good value (0 if none) | `JOINT_ANGLE_INVALID` |
-//! | IMU missing, non-finite, absurd, or repeating the same bits | the attitude holds (or coasts on the gyro); after `imu_fault_timeout` footstep control falls back to the open-loop gait (A = V̌, T = Ť), which needs no CoM state | `IMU_*`, `OPEN_LOOP_FALLBACK` |
-//! | `dt` NaN, ≤ 0 or > `max_dt` | the CoM differentiator restarts; the motion phase advances by at most one nominal period | `TIME_JUMP` |
+//! | IMU missing, non-finite, absurd, or repeating the same bits for `stale_tick_limit` ticks (1 s) | the attitude holds (or coasts on the gyro); after `imu_fault_timeout` footstep control falls back to the open-loop gait (A = V̌, T = Ť), which needs no CoM state | `IMU_*`, `OPEN_LOOP_FALLBACK` |
+//!
+//! A simulator that reports a perfectly constant attitude trips `IMU_STALE` after a
+//! second: give simulated IMUs their sensor noise.
+//! | `dt` NaN, below `estimation.min_dt` or above `estimation.max_dt` | the CoM differentiator restarts; the motion phase, the filter's model and Ť advance by one nominal period ρ | `TIME_JUMP` |
 //! | CoM state non-finite or implausible | the predictive filter coasts on its model, or clamps it | `COM_REJECTED`, `COM_CLAMPED` |
 //! | command non-finite or outside [−1, 1]³ | NaN → 0, clamped | `COMMAND_SANITIZED` |
 //! | trunk tilt beyond `fall_tilt` | stop stepping, blend to the halt pose, mode `Fallen` until the trunk is upright again for `fall_recovery_time` | `FALLEN` |
@@ -66,7 +69,8 @@ pub enum Mode {
     Starting,
     /// Walking: the command is followed, capture steps (or the open loop) active.
     Walking,
-    /// Blending from stepping back to the halt pose (entered at a support exchange).
+    /// Blending from stepping back to the halt pose (entered from `Walking` at a support
+    /// exchange, or from `Starting` at once when walking is no longer requested).
     Stopping,
     /// The trunk tilted beyond the fall threshold: no stepping, halt pose.
     Fallen,
@@ -124,9 +128,11 @@ impl Faults {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct ControllerConfig {
-    /// Largest increase of V̌_x per second while it is positive (speeding up forward), 1/s.
+    /// Largest change of V̌_x per second while walking forward (V̌_x > 0, or starting
+    /// from 0 toward positive), speeding up or slowing down, 1/s.
     pub forward_acceleration: f32,
-    /// Largest change of V̌_x per second toward or while negative (backward), 1/s.
+    /// Largest change of V̌_x per second while walking backward (V̌_x < 0, or starting
+    /// from 0 toward negative), 1/s.
     pub backward_acceleration: f32,
     /// Largest change of V̌_y per second, 1/s.
     pub lateral_acceleration: f32,
@@ -217,7 +223,9 @@ impl ControllerConfig {
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Telemetry {
-    /// Controller time: the sum of the usable `dt`s, s.
+    /// Controller time: the sum of the usable `dt`s, s (accumulated in whole
+    /// microseconds, so it does not stall; the `f32` shown here resolves 1 ms up to
+    /// about 4.6 h and 0.03 s at 73 h).
     pub time: f32,
     /// The mode after this tick.
     pub mode: Mode,
@@ -251,8 +259,11 @@ pub struct Telemetry {
     pub zmp: Zmp,
     /// A: swing amplitude from footstep control.
     pub amplitude: Amplitude,
-    /// T: step time, s.
+    /// T: step time from footstep control, s.
     pub step_time: f32,
+    /// The step time actually handed to the motion generator (T resynchronised with the
+    /// motion phase, see [`motion_step_time`]), s.
+    pub motion_step_time: f32,
     /// Ť: nominal step time left, s.
     pub nominal_step_time: f32,
     /// The case of Eq. (28) that chose T.
@@ -271,10 +282,12 @@ pub struct Telemetry {
 /// controller.set_walking(true);
 /// controller.set_command(Command::new(0.3, 0.0, 0.0));
 /// let mut measured = JointArray::splat(0.0);
-/// for _ in 0..300 {
+/// for i in 0..300 {
+///     // A real IMU is never bit-identical from one cycle to the next.
+///     let wobble = 1e-4 * (i % 7) as f32;
 ///     let sensors = Sensors {
 ///         joint_angles: measured,
-///         imu: ImuReading::Attitude { roll: 0.0, pitch: 0.0 },
+///         imu: ImuReading::Attitude { roll: wobble, pitch: -wobble },
 ///         dt: 0.01,
 ///     };
 ///     let targets = controller.tick(&sensors);
@@ -282,6 +295,7 @@ pub struct Telemetry {
 ///     measured = targets; // a perfectly tracking servo, for the example
 /// }
 /// assert_eq!(controller.telemetry().mode, Mode::Walking);
+/// assert!(controller.telemetry().closed_loop);
 /// # Ok::<(), capture_step_core::ConfigError>(())
 /// ```
 #[derive(Clone, Debug)]
@@ -298,7 +312,7 @@ pub struct Controller {
     command: Command,
     upright_time: f32,
     imu_fault_time: f32,
-    time: f32,
+    time_us: u64,
     telemetry: Telemetry,
 }
 
@@ -321,7 +335,7 @@ impl Controller {
             command: Command::default(),
             upright_time: 0.0,
             imu_fault_time: 0.0,
-            time: 0.0,
+            time_us: 0,
             telemetry: Telemetry::default(),
         })
     }
@@ -361,13 +375,13 @@ impl Controller {
 
     /// One control cycle: the whole Fig. 1 loop.
     pub fn tick(&mut self, sensors: &Sensors) -> JointTargets {
-        let cfg = self.config;
-        let period = cfg.footstep.control_period;
+        let limits = self.config.controller;
+        let period = self.config.footstep.control_period;
         let mut faults = Faults::NONE;
 
         // State estimation.
         let estimate = self.estimator.update(
-            &cfg.estimation,
+            &self.config.estimation,
             &EstimationInput {
                 joint_angles: &sensors.joint_angles,
                 imu: sensors.imu,
@@ -387,7 +401,7 @@ impl Controller {
         faults.set_if(Faults::TIME_JUMP, time_jump);
         // A usable dt, or at most one nominal period for the motion phase.
         let dt = if time_jump { period } else { sensors.dt };
-        self.time = (self.time + dt).min(1.0e7);
+        self.time_us = self.time_us.saturating_add((dt * 1.0e6) as u64);
 
         let imu_fault =
             ef.contains(E::IMU_INVALID) || ef.contains(E::IMU_STALE) || ef.contains(E::IMU_MISSING);
@@ -396,7 +410,7 @@ impl Controller {
         } else {
             0.0
         };
-        let open_loop_fallback = self.imu_fault_time > cfg.controller.imu_fault_timeout;
+        let open_loop_fallback = self.imu_fault_time > limits.imu_fault_timeout;
         faults.set_if(Faults::OPEN_LOOP_FALLBACK, open_loop_fallback);
 
         // Fall detection from the trunk tilt.
@@ -409,20 +423,24 @@ impl Controller {
         } else {
             Command::default()
         };
-        let (wanted, sanitized) = limit_norm(wanted, cfg.controller.command_norm_limit);
+        let (wanted, sanitized) = limit_norm(wanted, limits.command_norm_limit);
         faults.set_if(
             Faults::COMMAND_SANITIZED,
             sanitized && self.walking_requested,
         );
-        self.command = ramp_command(self.command, wanted, &cfg.controller, dt);
+        self.command = ramp_command(self.command, wanted, &limits, dt);
 
         // Footstep control.
         self.footstep
             .set_closed_loop(self.closed_loop_requested && !open_loop_fallback);
         let stepping = matches!(self.mode, Mode::Starting | Mode::Walking | Mode::Stopping);
-        let out: FootstepOutput =
-            self.footstep
-                .update(self.command, &estimate.com, estimate.support, None);
+        let out: FootstepOutput = self.footstep.update_for_period(
+            self.command,
+            &estimate.com,
+            estimate.support,
+            None,
+            dt,
+        );
         faults.set_if(Faults::COM_REJECTED, out.faults.measurement_rejected);
         faults.set_if(Faults::COM_CLAMPED, out.faults.measurement_clamped);
 
@@ -439,10 +457,9 @@ impl Controller {
         let gait_active = matches!(self.mode, Mode::Starting | Mode::Walking);
         let step_time = motion_step_time(
             &out,
-            &self.command,
-            self.motion.support_side(),
+            estimate.time_since_exchange,
+            self.motion.upcoming_support_side(),
             self.motion.time_since_exchange(),
-            &cfg,
         );
         let motion = self.motion.update(&MotionInput {
             amplitude,
@@ -461,7 +478,7 @@ impl Controller {
             Mode::Starting if motion.gait_weight >= 1.0 => Mode::Walking,
             Mode::Walking
                 if !self.walking_requested
-                    && command_is_zero(&self.command, cfg.controller.stop_threshold)
+                    && command_is_zero(&self.command, limits.stop_threshold)
                     && motion.crossed_exchange =>
             {
                 Mode::Stopping
@@ -473,7 +490,7 @@ impl Controller {
         faults.set_if(Faults::FALLEN, self.mode == Mode::Fallen);
 
         self.telemetry = Telemetry {
-            time: self.time,
+            time: self.time_us as f32 * 1.0e-6,
             mode: self.mode,
             faults,
             command: self.command,
@@ -491,6 +508,7 @@ impl Controller {
             zmp: out.zmp,
             amplitude: out.amplitude,
             step_time: out.step_time,
+            motion_step_time: step_time,
             nominal_step_time: out.nominal_step_time,
             step_time_case: out.step_time_case,
             closed_loop: !out.open_loop,
@@ -524,34 +542,36 @@ impl Controller {
 ///
 /// T is the time left until the exchange that ends the step on the support foot λ
 /// reported by state estimation. The motion generator's phase implies its own support
-/// foot (the right while μ ≤ 0). Around every exchange the two disagree for a few ticks:
-/// - the phase is late in its half-cycle (more than half the nominal step done) while
-///   estimation already reports the next foot: T would refer to the *next* step and the
-///   phase would crawl (ν/T with a large T), so the half-cycle finishes now (T = 0, at
-///   the maximum step frequency; only a sliver of phase is left);
-/// - the phase has just crossed while estimation still reports the old foot: T refers
-///   to the step that ended, so the new half-cycle runs on its nominal duration
-///   (Ť_nominal − time since the phase crossed).
+/// foot for the half-cycle it runs next (`upcoming_support`). Around every exchange the
+/// two disagree for a few ticks, and T then refers to a different step than the phase:
+/// - estimation saw its exchange more recently than the phase crossed (the foot came
+///   down early, or the phase is late): T would refer to the *next* step and the phase
+///   would crawl (ν/T with a large T), so the half-cycle finishes now (T = 0, at the
+///   maximum step frequency; only a sliver of phase is left);
+/// - the phase crossed more recently (estimation has not seen the touchdown yet): T
+///   refers to the step that ended, so the new half-cycle runs on its nominal duration
+///   minus the time since the phase crossed.
+///
+/// In open loop (A = V̌, T = Ť) the phase always runs on its own clock, the nominal
+/// duration minus the time since it crossed, so that the detection lag of the support
+/// exchange cannot stretch the open-loop step.
 pub fn motion_step_time(
     out: &FootstepOutput,
-    command: &Command,
-    motion_support: Side,
+    estimation_time_since_exchange: f32,
+    upcoming_support: Side,
     motion_time_since_exchange: f32,
-    cfg: &Config,
 ) -> f32 {
-    if motion_support == out.support {
+    let on_own_clock = (out.nominal_step_duration - motion_time_since_exchange).max(0.0);
+    if out.open_loop {
+        return on_own_clock;
+    }
+    if upcoming_support == out.support {
         return out.step_time;
     }
-    let shape = cfg.footstep.shape();
-    let duration = crate::footstep::reference::nominal_step_duration(
-        &shape,
-        &command.sanitized(),
-        motion_support,
-    );
-    if motion_time_since_exchange > 0.5 * duration {
+    if estimation_time_since_exchange < motion_time_since_exchange {
         0.0
     } else {
-        (duration - motion_time_since_exchange).max(0.0)
+        on_own_clock
     }
 }
 
@@ -601,5 +621,76 @@ fn ramp_command(current: Command, target: Command, c: &ControllerConfig, dt: f32
         x: step(current.x, target.x, rate_x),
         y: step(current.y, target.y, c.lateral_acceleration),
         yaw: step(current.yaw, target.yaw, c.rotational_acceleration),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn output(support: Side, step_time: f32, open_loop: bool) -> FootstepOutput {
+        FootstepOutput {
+            support,
+            step_time,
+            nominal_step_duration: 0.5,
+            open_loop,
+            ..FootstepOutput::default()
+        }
+    }
+
+    #[test]
+    fn motion_step_time_resynchronises_the_phase_with_estimation() {
+        // Agreement: footstep control's T.
+        assert_eq!(
+            motion_step_time(&output(Side::Left, 0.321, false), 0.1, Side::Left, 0.1),
+            0.321
+        );
+        // The foot came down early (estimation switched 20 ms ago, the phase crossed 180 ms
+        // ago and still runs the old half-cycle): finish it now.
+        assert_eq!(
+            motion_step_time(&output(Side::Left, 0.321, false), 0.02, Side::Right, 0.18),
+            0.0
+        );
+        // The phase crossed 10 ms ago, estimation has not seen the touchdown (its exchange
+        // was 450 ms ago): the new half-cycle runs on its nominal duration.
+        assert!(
+            (motion_step_time(&output(Side::Left, 0.0, false), 0.45, Side::Right, 0.01) - 0.49)
+                .abs()
+                < 1e-6
+        );
+        // Open loop: always the phase's own clock.
+        assert!(
+            (motion_step_time(&output(Side::Left, 0.3, true), 0.1, Side::Left, 0.2) - 0.3).abs()
+                < 1e-6
+        );
+        assert_eq!(
+            motion_step_time(&output(Side::Left, 0.3, true), 0.1, Side::Left, 0.7),
+            0.0
+        );
+    }
+
+    #[test]
+    fn trunk_tilt_combines_roll_and_pitch() {
+        assert!(trunk_tilt(0.0, 0.0).abs() < 1e-3);
+        assert!((trunk_tilt(0.5, 0.0) - 0.5).abs() < 1e-4);
+        assert!((trunk_tilt(0.0, -0.6) - 0.6).abs() < 1e-4);
+        assert!(trunk_tilt(0.5, 0.5) > 0.5);
+    }
+
+    #[test]
+    fn command_ramp_and_norm() {
+        let c = ControllerConfig::default();
+        let r = ramp_command(Command::default(), Command::new(1.0, -1.0, 1.0), &c, 0.01);
+        assert!(
+            (r.x - 0.006).abs() < 1e-7
+                && (r.y + 0.006).abs() < 1e-7
+                && (r.yaw - 0.008).abs() < 1e-7
+        );
+        let r = ramp_command(Command::default(), Command::new(-1.0, 0.0, 0.0), &c, 0.01);
+        assert!((r.x + 0.004).abs() < 1e-7);
+        let (n, changed) = limit_norm(Command::new(1.0, 1.0, 0.0), 1.0);
+        assert!(!changed && (n.x * n.x + n.y * n.y - 1.0).abs() < 1e-6);
+        let (n, changed) = limit_norm(Command::new(f32::NAN, 3.0, 0.0), 1.0);
+        assert!(changed && n.x == 0.0 && n.y == 1.0);
     }
 }

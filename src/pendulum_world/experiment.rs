@@ -114,8 +114,7 @@ impl Simulation {
     pub fn tick(&mut self, push: Option<Push>) -> TickReport {
         let m = self.measurement();
         let command = self.walker.tick(&m);
-        let report = self.world.advance(&command, self.dt, push);
-        report
+        self.world.advance(&command, self.dt, push)
     }
 }
 

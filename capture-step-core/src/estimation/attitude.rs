@@ -105,7 +105,7 @@ impl Default for AttitudeConfig {
             gyro_rate_limit: 35.0,
             accel_norm_min_g: 0.3,
             accel_norm_max_g: 3.0,
-            stale_tick_limit: 50,
+            stale_tick_limit: 100,
         }
     }
 }

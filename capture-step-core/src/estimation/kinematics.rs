@@ -455,8 +455,7 @@ mod tests {
         });
         assert!(yawed.orientation.column(0).y > 0.25);
         // Positive ankle pitch is a right-hand rotation about +y, so it tilts the toes
-        // DOWN (foot x axis gains −z). joints.rs's prose says "toes up", which
-        // contradicts its own right-hand rule; the rule wins here (see the report).
+        // DOWN (foot x axis gains −z), as `crate::joints` documents.
         let toes = foot(LegJoints {
             ankle_pitch: 0.3,
             ..Default::default()

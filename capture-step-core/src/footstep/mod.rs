@@ -298,6 +298,8 @@ pub struct FootstepOutput {
     pub nominal: ComState,
     /// Ť: the nominal time left in this step, s.
     pub nominal_step_time: f32,
+    /// The nominal duration of a whole step on this support foot (τ_prev + τ), s.
+    pub nominal_step_duration: f32,
     /// λ: the support foot this output was computed for.
     pub support: Side,
     /// True on the tick a support exchange was seen.
@@ -416,10 +418,29 @@ impl FootstepController {
         support: Side,
         time_since_exchange: Option<f32>,
     ) -> FootstepOutput {
+        let period = self.config.control_period;
+        self.update_for_period(command, measured, support, time_since_exchange, period)
+    }
+
+    /// [`update`](Self::update) for a control period of `period` seconds instead of the
+    /// configured ρ (a loop with jitter): the filter's model and Ť advance by it. A
+    /// `period` that is not finite or outside (0, 10ρ] counts as ρ.
+    pub fn update_for_period(
+        &mut self,
+        command: Command,
+        measured: &ComState,
+        support: Side,
+        time_since_exchange: Option<f32>,
+        period: f32,
+    ) -> FootstepOutput {
         let cfg = self.config;
         let shape = cfg.shape();
         let filter_params = cfg.filter_params();
-        let dt = cfg.control_period;
+        let dt = if period > 0.0 && period <= 10.0 * cfg.control_period {
+            period
+        } else {
+            cfg.control_period
+        };
         let mut faults = FootstepFaults::default();
         let clean = command.sanitized();
         faults.command_sanitized = clean != command;
@@ -505,7 +526,7 @@ impl FootstepController {
                 footstep_limited: b.footstep_limited,
                 open_loop: false,
                 ..self.common(
-                    &nominal.exchange_state,
+                    &nominal,
                     nominal_step_time,
                     support,
                     exchanged,
@@ -543,7 +564,7 @@ impl FootstepController {
                 footstep_limited: false,
                 open_loop: true,
                 ..self.common(
-                    &nominal.exchange_state,
+                    &nominal,
                     nominal_step_time,
                     support,
                     exchanged,
@@ -560,7 +581,7 @@ impl FootstepController {
     #[allow(clippy::too_many_arguments)]
     fn common(
         &self,
-        nominal: &ComState,
+        nominal: &reference::NominalStep,
         nominal_step_time: f32,
         support: Side,
         exchanged: bool,
@@ -569,7 +590,8 @@ impl FootstepController {
         faults: FootstepFaults,
     ) -> FootstepOutput {
         FootstepOutput {
-            nominal: *nominal,
+            nominal: nominal.exchange_state,
+            nominal_step_duration: nominal.step_duration,
             nominal_step_time,
             support,
             support_exchanged: exchanged,

@@ -130,7 +130,8 @@ pub fn reference_trajectory(
     let xi_x = sagittal_support_exchange_location(shape, command.x);
     let xi_y = lateral_support_exchange_location(shape, command.y, support);
     let tau = time_from_apex(shape, xi_y);
-    let step_duration = nominal_step_duration(shape, command, support);
+    let previous = lateral_support_exchange_location(shape, command.y, support.other());
+    let step_duration = time_from_apex(shape, previous) + tau;
     let half = 0.5 * c * step_duration;
     // coth(half) with half ≥ C·τ_δ > 0 for a validated shape.
     let coth = math::cosh(half) / math::sinh(half).max(1e-6);

@@ -58,7 +58,7 @@ pub struct HaltPose {
     /// Foot roll relative to the trunk, positive outward (rad; outward = the sole's outer
     /// edge up).
     pub foot_roll_outward: f32,
-    /// Foot pitch relative to the trunk (rad, positive = toes up).
+    /// Foot pitch relative to the trunk (rad, positive = toes down, the right-hand rule of `crate::joints`).
     pub foot_pitch: f32,
     /// Arm extension (dimensionless, [0, 1]).
     pub arm_extension: f32,

@@ -36,7 +36,7 @@ pub struct LegInterface {
     /// Foot roll φ_Foot^Roll relative to the trunk (rad, about x; positive = right-hand
     /// rotation about +x, lifting the sole's left edge).
     pub foot_roll: f32,
-    /// Foot pitch φ_Foot^Pitch relative to the trunk (rad, about y; positive = toes up).
+    /// Foot pitch φ_Foot^Pitch relative to the trunk (rad, about y; positive = toes down, the right-hand rule of `crate::joints`).
     pub foot_pitch: f32,
 }
 

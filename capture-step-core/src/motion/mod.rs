@@ -453,8 +453,9 @@ pub struct MotionOutput {
     pub gait_weight: f32,
     /// The leg in support at `phase` (right while μ ≤ 0).
     pub support_side: Side,
-    /// Gait time since the last exchange (s; 0 on an exchange tick; does not advance
-    /// while the phase holds). An open-loop caller passes `T_step − this` as T.
+    /// Gait time since the motion phase last reached an exchange (s; 0 on an exchange
+    /// tick; advances with dt while the gait weight is above 0, also while T = +∞ holds
+    /// the phase). An open-loop caller passes `T_step − this` as T.
     pub time_since_exchange: f32,
     /// The amplitude applied this tick (after saturation and the rate limit).
     pub amplitude: SwingAmplitude,
@@ -515,6 +516,18 @@ impl MotionGenerator {
     /// The leg in support at the current phase (the right while μ ≤ 0).
     pub fn support_side(&self) -> Side {
         support_side(self.phase)
+    }
+
+    /// The leg in support during the half-cycle the *next* update runs: at an exchange
+    /// phase (ν ≤ [`phase::EXCHANGE_TOLERANCE`]) that is the other leg, since the next
+    /// update starts the next half-cycle.
+    pub fn upcoming_support_side(&self) -> Side {
+        let side = support_side(self.phase);
+        if phase::remaining_phase(self.phase) <= phase::EXCHANGE_TOLERANCE {
+            side.other()
+        } else {
+            side
+        }
     }
 
     /// Gait time since the motion phase last crossed an exchange, s.
