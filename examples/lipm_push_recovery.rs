@@ -1,8 +1,9 @@
 //! Push recovery in the pendulum world: open loop vs capture steps vs the
 //! capturability bound. Prints a table, then one JSON object as its last line.
 //!
-//! `cargo run --release --example lipm_push_recovery [-- --deadbeat] [--no-tipping-guard] [--phases N] [--seed S] [--foot L,W]`
+//! `cargo run --release --example lipm_push_recovery [-- --deadbeat] [--no-tipping-guard] [--phases N] [--seed S] [--foot L,W] [--no-plot]`
 use capture_step::pendulum_world::experiment::{Direction, Experiment};
+use capture_step::pendulum_world::plot;
 use capture_step_core::footstep::{FootstepConfig, SagittalStepStrategy, ZmpBounds};
 
 fn main() {
@@ -83,6 +84,19 @@ fn main() {
             r.capture_step / r.open_loop.max(1e-9),
             r.capture_step / r.capturability_limit.max(1e-9)
         );
+    }
+    if !args.iter().any(|a| a == "--no-plot") {
+        let dir = std::path::Path::new("out/pendulum");
+        match plot::write_all(&experiment, &report, dir) {
+            Ok(()) => eprintln!(
+                "plots and summary in {}/ (survival.svg, recovery_forward.svg, recovery_left.svg, summary.json)",
+                dir.display()
+            ),
+            Err(e) => {
+                eprintln!("error: writing the plots failed: {e}");
+                std::process::exit(1);
+            }
+        }
     }
     eprintln!("({:.1} s)", start.elapsed().as_secs_f64());
     println!("{}", report.to_json());

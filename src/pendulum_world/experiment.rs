@@ -256,7 +256,30 @@ impl Experiment {
         !sim.world.fallen
     }
 
-    /// The fraction of phases that survive a push.
+    /// Whether the fraction of phases that survive a push reaches the required
+    /// fraction. Stops as soon as too many phases have failed.
+    pub fn passes(
+        &self,
+        snapshots: &[Simulation],
+        phases: &[f64],
+        direction: Direction,
+        magnitude: f64,
+    ) -> bool {
+        let allowed_failures =
+            ((1.0 - self.required_fraction) * phases.len() as f64).floor() as usize;
+        let mut failures = 0;
+        for &p in phases {
+            if !self.survives(snapshots, p, direction, magnitude) {
+                failures += 1;
+                if failures > allowed_failures {
+                    return false;
+                }
+            }
+        }
+        true
+    }
+
+    /// The exact fraction of phases that survive a push (every phase simulated).
     pub fn survival_fraction(
         &self,
         snapshots: &[Simulation],
@@ -264,19 +287,78 @@ impl Experiment {
         direction: Direction,
         magnitude: f64,
     ) -> f64 {
-        let allowed_failures =
-            ((1.0 - self.required_fraction) * phases.len() as f64).floor() as usize;
-        let mut failures = 0;
-        for (i, &p) in phases.iter().enumerate() {
-            if !self.survives(snapshots, p, direction, magnitude) {
-                failures += 1;
-                if failures > allowed_failures {
-                    // Enough to know it fails; count the rest as unknown failures.
-                    return (i + 1 - failures) as f64 / phases.len() as f64;
-                }
+        let survived = phases
+            .iter()
+            .filter(|&&p| self.survives(snapshots, p, direction, magnitude))
+            .count();
+        survived as f64 / phases.len().max(1) as f64
+    }
+
+    /// The survival fraction against push magnitude, every `step` m/s from `step` to
+    /// `max` (for the plots).
+    pub fn survival_curve(
+        &self,
+        kind: WalkerKind,
+        direction: Direction,
+        step: f64,
+        max: f64,
+    ) -> Result<Vec<(f64, f64)>, ConfigError> {
+        let snapshots = self.snapshots(kind)?;
+        let phases = self.push_phases();
+        let mut out = vec![(0.0, 1.0)];
+        let mut k = 1;
+        while k as f64 * step <= max + 1e-9 {
+            let magnitude = k as f64 * step;
+            let fraction = self.survival_fraction(&snapshots, &phases, direction, magnitude);
+            out.push((magnitude, fraction));
+            k += 1;
+            if fraction == 0.0 {
+                break;
             }
         }
-        (phases.len() - failures) as f64 / phases.len() as f64
+        Ok(out)
+    }
+
+    /// The CoM and feet over time around one push at `phase` s into the push window
+    /// (for the plots): one sample per tick from the start of the window until
+    /// `duration` s after the push.
+    pub fn push_trace(
+        &self,
+        kind: WalkerKind,
+        direction: Direction,
+        magnitude: f64,
+        phase: f64,
+        duration: f64,
+    ) -> Result<Vec<TraceSample>, ConfigError> {
+        let snapshots = self.snapshots(kind)?;
+        let Some(first) = snapshots.first() else {
+            return Ok(Vec::new());
+        };
+        let dt = first.dt;
+        let index = ((phase / dt).floor() as usize).min(snapshots.len() - 1);
+        let mut sim = snapshots[0].clone();
+        let push_tick = index;
+        let u = direction.unit();
+        let ticks = push_tick + (duration / dt).round() as usize;
+        let mut out = Vec::with_capacity(ticks);
+        for tick in 0..ticks {
+            let push = (tick == push_tick).then(|| Push {
+                offset: (phase - index as f64 * dt).clamp(0.0, dt),
+                delta_velocity: [u[0] * magnitude, u[1] * magnitude],
+            });
+            if !sim.world.fallen {
+                sim.tick(push);
+            }
+            let w = &sim.world;
+            out.push(TraceSample {
+                time: (tick + 1) as f64 * dt - phase,
+                com_position: w.com_position,
+                com_velocity: w.com_velocity,
+                support_foot: w.support_foot,
+                fallen: w.fallen,
+            });
+        }
+        Ok(out)
     }
 
     /// The largest push on the grid survived at the required fraction of phases. The
@@ -293,9 +375,7 @@ impl Experiment {
         let mut k = 1;
         while k as f64 * self.grid_step <= self.max_push + 1e-9 {
             let magnitude = k as f64 * self.grid_step;
-            if self.survival_fraction(&snapshots, &phases, direction, magnitude)
-                >= self.required_fraction
-            {
+            if self.passes(&snapshots, &phases, direction, magnitude) {
                 best = magnitude;
                 failing_in_a_row = 0;
             } else {
@@ -400,6 +480,21 @@ impl Experiment {
         }
         Ok(report)
     }
+}
+
+/// One tick of a push trace (world frame).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TraceSample {
+    /// Time since the push, s (negative before it).
+    pub time: f64,
+    /// CoM position, m.
+    pub com_position: [f64; 2],
+    /// CoM velocity, m/s.
+    pub com_velocity: [f64; 2],
+    /// Support foot position, m.
+    pub support_foot: [f64; 2],
+    /// True once the fall criterion held (the trace then stops moving).
+    pub fallen: bool,
 }
 
 /// The three figures of one direction, m/s.

@@ -18,6 +18,7 @@
 
 pub mod capturability;
 pub mod experiment;
+pub mod plot;
 pub mod walkers;
 
 use capture_step_core::footstep::ComState;
