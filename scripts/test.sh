@@ -20,4 +20,9 @@ RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps
 echo "== capture-step-core for thumbv7em-none-eabihf (no_std, no alloc)"
 cargo build -p capture-step-core --target thumbv7em-none-eabihf --release
 cargo build -p capture-step-core --target thumbv7em-none-eabihf --release --features defmt,serde
+echo "== Cortex-M4F firmware (QEMU): fmt, clippy, instructions per tick, bit-identical trace"
+(cd examples/mcu-qemu && cargo fmt -- --check && cargo clippy --release -- -D warnings)
+# Gates the shipped build (opt-level 3): max ≤ 15,000 instructions per tick and the
+# golden hash reproduced on the emulated M4F.
+MCU_PROFILES=release bash scripts/mcu-instructions.sh
 echo "== all checks passed"
