@@ -8,12 +8,12 @@
 //! - [`pendulum_world`] — an exact linear-inverted-pendulum biped (host only) to test the
 //!   footstep controller against, with pushes, an open-loop baseline and the
 //!   capturability bound;
-//! - [`synthetic`] — a kinematic robot that turns the controller's targets into sensor
-//!   data, for regression traces and benchmarks.
+//! - [`synthetic`] and [`golden`] — (from `capture-step-testkit`, `no_std`) a kinematic
+//!   robot that turns the controller's targets into sensor data, and the golden trace.
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
 pub use capture_step_core as core;
 
 pub mod pendulum_world;
-pub mod synthetic;
+pub use capture_step_testkit::{golden, synthetic};

@@ -1,6 +1,8 @@
 //! A synthetic, kinematic robot: sensor data generated from the controller's own
 //! targets, for regression traces, benchmarks and bad-input tests. No physics.
 //!
+//! `no_std`, so that the host tests and the Cortex-M firmware run the same code.
+//!
 //! - joint angles: last tick's targets, as a perfectly tracking servo would report them
 //!   one cycle later, quantised to a 4096-count encoder (MX-106);
 //! - IMU: roll and pitch with deterministic noise (±0.2°), plus an optional "push" — a

@@ -1,0 +1,13 @@
+//! # capture-step-testkit
+//!
+//! `no_std` test fixtures shared by the host tests, the benchmarks and the Cortex-M4F
+//! firmware (`examples/mcu-qemu`), so that all of them run bit for bit the same scenario:
+//! - [`synthetic`] — a kinematic robot that turns the controller's targets into sensor
+//!   data (no physics);
+//! - [`golden`] — the golden walk-and-push trace and the FNV-1a-64 hash of its outputs.
+#![no_std]
+#![forbid(unsafe_code)]
+#![deny(missing_docs)]
+
+pub mod golden;
+pub mod synthetic;
