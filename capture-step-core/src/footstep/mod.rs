@@ -32,7 +32,8 @@ use reference::{NominalStepTimer, ReferenceShape};
 ///
 /// Defaults: the reference robot (NimbRo-OP2, `cap_gait` `config_xs1.yaml`) converted to
 /// the paper's conventions (`docs/paper-notes.md`): C = √3.98, σ from `cap_gait`'s apex
-/// velocity 0.25 m/s.
+/// velocity 0.25 m/s. Departures, explained there: c_x^max = 0.15 m (E13), a smallest
+/// step width of 0.30 m (E13b), the filter's blend floor (N1) and the tipping guard (N4).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
