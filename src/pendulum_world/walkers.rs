@@ -90,8 +90,6 @@ pub struct CaptureStepWalker {
     pub controller: FootstepController,
     /// The walking command V̌.
     pub command: Command,
-    /// The last output.
-    pub last: Option<FootstepOutput>,
 }
 
 impl CaptureStepWalker {
@@ -102,7 +100,6 @@ impl CaptureStepWalker {
         Ok(CaptureStepWalker {
             controller,
             command,
-            last: None,
         })
     }
 
@@ -111,7 +108,6 @@ impl CaptureStepWalker {
         let out = self
             .controller
             .update(self.command, &m.com, m.support, None);
-        self.last = Some(out);
         let cfg = self.controller.config();
         let step = balance::footstep_from_amplitude(
             &cfg.shape(),
@@ -136,8 +132,6 @@ pub struct OpenLoopWalker {
     pub command: Command,
     /// The ankle's gain on the capture-point deviation, 1.
     pub ankle_gain: f32,
-    /// The last output.
-    pub last: Option<FootstepOutput>,
 }
 
 impl OpenLoopWalker {
@@ -158,7 +152,6 @@ impl OpenLoopWalker {
             controller,
             command,
             ankle_gain,
-            last: None,
         })
     }
 
@@ -167,7 +160,6 @@ impl OpenLoopWalker {
         let out = self
             .controller
             .update(self.command, &m.com, m.support, None);
-        self.last = Some(out);
         let c = self.controller.config().pendulum_constant;
         // Where the nominal orbit is now: the exchange state s, Ť back in time.
         let nominal_now = lipm::predict(c, &out.nominal, &Zmp::default(), -out.nominal_step_time);
@@ -203,8 +195,8 @@ impl Walker {
     /// The last footstep-controller output.
     pub fn last(&self) -> Option<&FootstepOutput> {
         match self {
-            Walker::OpenLoop(w) => w.last.as_ref(),
-            Walker::CaptureStep(w) => w.last.as_ref(),
+            Walker::OpenLoop(w) => w.controller.last_output(),
+            Walker::CaptureStep(w) => w.controller.last_output(),
         }
     }
 }

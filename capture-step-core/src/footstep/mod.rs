@@ -455,6 +455,9 @@ impl FootstepController {
             None => true,
         };
 
+        // REFERENCETRAJECTORY (also gives the step duration Ť restarts at).
+        let nominal = reference::reference_trajectory(&shape, &command, support);
+
         // PREDICTIVEFILTER: advance the model mx over the last period, relocating it at
         // an exchange, then blend rx in.
         match (&self.last, exchanged) {
@@ -476,13 +479,11 @@ impl FootstepController {
                     .relocate(last.footstep_location.x, last.footstep_location.y);
                 self.filter
                     .advance(cfg.pendulum_constant, &Zmp::default(), after);
-                self.timer
-                    .restart(reference::nominal_step_duration(&shape, &command, support) - after);
+                self.timer.restart(nominal.step_duration - after);
             }
             (None, _) => {
                 self.filter.reset();
-                self.timer
-                    .restart(reference::nominal_step_duration(&shape, &command, support));
+                self.timer.restart(nominal.step_duration);
             }
         }
         let (blend, rejected) = self.filter.correct(&filter_params, &rx);
@@ -502,8 +503,6 @@ impl FootstepController {
             measurement_rejected: rejected,
         };
 
-        // REFERENCETRAJECTORY.
-        let nominal = reference::reference_trajectory(&shape, &command, support);
         let nominal_step_time = self.timer.remaining;
 
         let output = if self.closed_loop {
