@@ -1,0 +1,1 @@
+//! capture-step-sim: the worlds the capture-step controller is tested in.
