@@ -8,7 +8,7 @@
 //! - `footstep/update`: Footstep Control (Algorithm 6.1) alone.
 
 use capture_step::synthetic::{SyntheticRobot, TiltBump};
-use capture_step_core::footstep::{ComState, FootstepConfig, FootstepController};
+use capture_step_core::footstep::{ComState, FootstepConfig, FootstepController, FootstepInput};
 use capture_step_core::{Command, Config, Controller, Side};
 use criterion::{BatchSize, Criterion, black_box, criterion_group, criterion_main};
 
@@ -65,12 +65,13 @@ fn tick(c: &mut Criterion) {
     };
     c.bench_function("footstep/update", |b| {
         b.iter(|| {
-            footstep.update(
-                Command::new(0.5, 0.0, 0.0),
-                black_box(&com),
-                Side::Right,
-                None,
-            )
+            footstep.update(&FootstepInput {
+                command: Command::new(0.5, 0.0, 0.0),
+                measured: *black_box(&com),
+                measured_support: Side::Right,
+                dt: 0.01,
+                executed_exchange: None,
+            })
         })
     });
 }

@@ -32,7 +32,8 @@ use crate::config::Config;
 use crate::config_error::{ConfigError, check};
 use crate::estimation::{EstimationInput, ImuReading, StateEstimator};
 use crate::footstep::{
-    Amplitude, ComState, Command, FootstepController, FootstepOutput, StepTimeCase, Zmp,
+    Amplitude, ComState, Command, Exchange, FootstepController, FootstepInput, FootstepOutput,
+    StepTimeCase, Zmp,
 };
 use crate::joints::{JointArray, Side};
 use crate::math;
@@ -313,6 +314,8 @@ pub struct Controller {
     upright_time: f32,
     imu_fault_time: f32,
     time_us: u64,
+    /// The support exchange the motion generator executed last tick (its age then).
+    executed_exchange: Option<Exchange>,
     telemetry: Telemetry,
 }
 
@@ -336,6 +339,7 @@ impl Controller {
             upright_time: 0.0,
             imu_fault_time: 0.0,
             time_us: 0,
+            executed_exchange: None,
             telemetry: Telemetry::default(),
         })
     }
@@ -434,13 +438,19 @@ impl Controller {
         self.footstep
             .set_closed_loop(self.closed_loop_requested && !open_loop_fallback);
         let stepping = matches!(self.mode, Mode::Starting | Mode::Walking | Mode::Stopping);
-        let out: FootstepOutput = self.footstep.update_for_period(
-            self.command,
-            &estimate.com,
-            estimate.support,
-            None,
+        // The motion generator's crossing last tick is footstep control's clock for the
+        // step: it happened `age` before the last tick, i.e. `age + dt` before this one.
+        let executed_exchange = self.executed_exchange.take().map(|e| Exchange {
+            support: e.support,
+            age: e.age + dt,
+        });
+        let out: FootstepOutput = self.footstep.update(&FootstepInput {
+            command: self.command,
+            measured: estimate.com,
+            measured_support: estimate.support,
             dt,
-        );
+            executed_exchange,
+        });
         faults.set_if(Faults::COM_REJECTED, out.faults.measurement_rejected);
         faults.set_if(Faults::COM_CLAMPED, out.faults.measurement_clamped);
 
@@ -457,7 +467,6 @@ impl Controller {
         let gait_active = matches!(self.mode, Mode::Starting | Mode::Walking);
         let step_time = motion_step_time(
             &out,
-            estimate.time_since_exchange,
             self.motion.upcoming_support_side(),
             self.motion.time_since_exchange(),
         );
@@ -467,6 +476,12 @@ impl Controller {
             dt,
             gait_active,
         });
+        if motion.crossed_exchange {
+            self.executed_exchange = Some(Exchange {
+                support: self.motion.upcoming_support_side(),
+                age: motion.time_since_exchange,
+            });
+        }
 
         // Mode transitions that depend on this tick's motion.
         self.mode = match self.mode {
@@ -537,41 +552,30 @@ impl Controller {
     }
 }
 
-/// The step time handed to the motion generator: footstep control's T, resynchronised
-/// when state estimation and the motion phase disagree about the support foot.
+/// The step time handed to the motion generator: footstep control's T, or 0 when the
+/// two disagree about the support foot.
 ///
-/// T is the time left until the exchange that ends the step on the support foot λ
-/// reported by state estimation. The motion generator's phase implies its own support
-/// foot for the half-cycle it runs next (`upcoming_support`). Around every exchange the
-/// two disagree for a few ticks, and T then refers to a different step than the phase:
-/// - estimation saw its exchange more recently than the phase crossed (the foot came
-///   down early, or the phase is late): T would refer to the *next* step and the phase
-///   would crawl (ν/T with a large T), so the half-cycle finishes now (T = 0, at the
-///   maximum step frequency; only a sliver of phase is left);
-/// - the phase crossed more recently (estimation has not seen the touchdown yet): T
-///   refers to the step that ended, so the new half-cycle runs on its nominal duration
-///   minus the time since the phase crossed.
+/// Footstep control's support foot λ follows the exchanges the motion generator
+/// executes (one clock for the step, see [`FootstepController`]), so the two agree
+/// except when the measured support foot showed an exchange before the motion phase
+/// crossed (the foot came down early): footstep control has moved on to the next
+/// step, and the motion generator finishes its half-cycle now (T = 0, at its maximum
+/// step frequency).
 ///
 /// In open loop (A = V̌, T = Ť) the phase always runs on its own clock, the nominal
-/// duration minus the time since it crossed, so that the detection lag of the support
-/// exchange cannot stretch the open-loop step.
+/// duration minus the time since it crossed.
 pub fn motion_step_time(
     out: &FootstepOutput,
-    estimation_time_since_exchange: f32,
     upcoming_support: Side,
     motion_time_since_exchange: f32,
 ) -> f32 {
-    let on_own_clock = (out.nominal_step_duration - motion_time_since_exchange).max(0.0);
     if out.open_loop {
-        return on_own_clock;
+        return (out.nominal_step_duration - motion_time_since_exchange).max(0.0);
     }
     if upcoming_support == out.support {
-        return out.step_time;
-    }
-    if estimation_time_since_exchange < motion_time_since_exchange {
-        0.0
+        out.step_time
     } else {
-        on_own_clock
+        0.0
     }
 }
 
@@ -639,32 +643,24 @@ mod tests {
     }
 
     #[test]
-    fn motion_step_time_resynchronises_the_phase_with_estimation() {
+    fn motion_step_time_follows_footstep_control_or_finishes_the_half_cycle() {
         // Agreement: footstep control's T.
         assert_eq!(
-            motion_step_time(&output(Side::Left, 0.321, false), 0.1, Side::Left, 0.1),
+            motion_step_time(&output(Side::Left, 0.321, false), Side::Left, 0.1),
             0.321
         );
-        // The foot came down early (estimation switched 20 ms ago, the phase crossed 180 ms
-        // ago and still runs the old half-cycle): finish it now.
+        // The measured foot came down before the phase crossed: footstep control moved
+        // on to the next step, the phase finishes its half-cycle now.
         assert_eq!(
-            motion_step_time(&output(Side::Left, 0.321, false), 0.02, Side::Right, 0.18),
+            motion_step_time(&output(Side::Left, 0.321, false), Side::Right, 0.18),
             0.0
-        );
-        // The phase crossed 10 ms ago, estimation has not seen the touchdown (its exchange
-        // was 450 ms ago): the new half-cycle runs on its nominal duration.
-        assert!(
-            (motion_step_time(&output(Side::Left, 0.0, false), 0.45, Side::Right, 0.01) - 0.49)
-                .abs()
-                < 1e-6
         );
         // Open loop: always the phase's own clock.
         assert!(
-            (motion_step_time(&output(Side::Left, 0.3, true), 0.1, Side::Left, 0.2) - 0.3).abs()
-                < 1e-6
+            (motion_step_time(&output(Side::Left, 0.3, true), Side::Left, 0.2) - 0.3).abs() < 1e-6
         );
         assert_eq!(
-            motion_step_time(&output(Side::Left, 0.3, true), 0.1, Side::Left, 0.7),
+            motion_step_time(&output(Side::Left, 0.3, true), Side::Left, 0.7),
             0.0
         );
     }

@@ -6,7 +6,7 @@ use super::capturability::CaptureRegions;
 use super::walkers::{self, CaptureStepWalker, Measurement, OpenLoopWalker, Sensor, Walker};
 use super::{PendulumWorld, Push, TickReport, WorldLimits};
 use capture_step_core::ConfigError;
-use capture_step_core::footstep::{Command, FootstepConfig, reference};
+use capture_step_core::footstep::{Command, Exchange, FootstepConfig, reference};
 use capture_step_core::joints::Side;
 
 /// A push direction.
@@ -106,6 +106,10 @@ impl Simulation {
         let truth = Measurement {
             com: self.world.com_in_support_frame(),
             support: self.world.support,
+            executed_exchange: self.world.last_exchange_age.map(|age| Exchange {
+                support: self.world.support,
+                age: age as f32,
+            }),
         };
         self.sensor.observe(truth)
     }
@@ -113,7 +117,8 @@ impl Simulation {
     /// One control tick: measure, command, advance the world (with an optional push).
     pub fn tick(&mut self, push: Option<Push>) -> TickReport {
         let m = self.measurement();
-        let command = self.walker.tick(&m);
+        let truth = self.world.com_in_support_frame();
+        let command = self.walker.tick(&m, &truth);
         self.world.advance(&command, self.dt, push)
     }
 }
@@ -402,7 +407,8 @@ impl Experiment {
             let mut sim = snapshots[index].clone();
             let offset = (phase - index as f64 * dt).clamp(0.0, dt);
             let m = sim.measurement();
-            let command = sim.walker.tick(&m);
+            let truth = sim.world.com_in_support_frame();
+            let command = sim.walker.tick(&m, &truth);
             sim.world.advance(&command, offset, None);
             let w = &sim.world;
             let xi = w.capture_point();

@@ -13,18 +13,23 @@
 use super::WorldCommand;
 use capture_step_core::ConfigError;
 use capture_step_core::footstep::{
-    self, ComState, Command, FootstepConfig, FootstepController, FootstepOutput, Zmp, balance, lipm,
+    self, ComState, Command, Exchange, FootstepConfig, FootstepController, FootstepInput,
+    FootstepOutput, Zmp, balance, lipm,
 };
 use capture_step_core::joints::Side;
 
-/// What the controller is told each tick: the CoM state and the support foot, nothing
-/// else.
+/// What the controller is told each tick: the CoM state and the support foot (as
+/// state estimation would report them, possibly delayed and noisy), and the support
+/// exchange the world executed for it last tick (the motion side's own clock, never
+/// delayed: the world realises the commanded steps as a motion generator does).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Measurement {
     /// CoM state in the support frame (as state estimation would report it).
     pub com: ComState,
     /// Support foot.
     pub support: Side,
+    /// The support exchange the world executed during the last tick, if any.
+    pub executed_exchange: Option<Exchange>,
 }
 
 /// A sensor with optional latency (whole ticks) and deterministic uniform noise.
@@ -79,7 +84,21 @@ impl Sensor {
         while self.queue.len() > self.latency_ticks + 1 {
             self.queue.pop_front();
         }
-        *self.queue.front().unwrap_or(&m)
+        let delayed = *self.queue.front().unwrap_or(&m);
+        Measurement {
+            executed_exchange: truth.executed_exchange,
+            ..delayed
+        }
+    }
+}
+
+fn input(command: Command, m: &Measurement, dt: f32) -> FootstepInput {
+    FootstepInput {
+        command,
+        measured: m.com,
+        measured_support: m.support,
+        dt,
+        executed_exchange: m.executed_exchange,
     }
 }
 
@@ -105,14 +124,15 @@ impl CaptureStepWalker {
 
     /// One tick.
     pub fn tick(&mut self, m: &Measurement) -> WorldCommand {
-        let out = self
-            .controller
-            .update(self.command, &m.com, m.support, None);
+        let out = self.controller
+            .update(&input(self.command, m, self.controller.config().control_period));
         let cfg = self.controller.config();
+        // The footstep the amplitude realises, on the support foot footstep control
+        // commanded for (the world's, not the delayed measurement's).
         let step = balance::footstep_from_amplitude(
             &cfg.shape(),
             &self.command.sanitized(),
-            m.support,
+            out.support,
             &out.amplitude,
         );
         WorldCommand {
@@ -155,15 +175,16 @@ impl OpenLoopWalker {
         })
     }
 
-    /// One tick.
-    pub fn tick(&mut self, m: &Measurement) -> WorldCommand {
-        let out = self
-            .controller
-            .update(self.command, &m.com, m.support, None);
+    /// One tick. `ankle` is the true CoM state in the frame of the world's support
+    /// foot: the stiff ankle is part of the world's physics and reacts without the
+    /// sensor's latency or noise.
+    pub fn tick(&mut self, m: &Measurement, ankle: &ComState) -> WorldCommand {
+        let out = self.controller
+            .update(&input(self.command, m, self.controller.config().control_period));
         let c = self.controller.config().pendulum_constant;
         // Where the nominal orbit is now: the exchange state s, Ť back in time.
         let nominal_now = lipm::predict(c, &out.nominal, &Zmp::default(), -out.nominal_step_time);
-        let com = &m.com;
+        let com = ankle;
         let ex = (com.x - nominal_now.x) + (com.vx - nominal_now.vx) / c;
         let ey = (com.y - nominal_now.y) + (com.vy - nominal_now.vy) / c;
         WorldCommand {
@@ -184,10 +205,10 @@ pub enum Walker {
 }
 
 impl Walker {
-    /// One tick.
-    pub fn tick(&mut self, m: &Measurement) -> WorldCommand {
+    /// One tick; `ankle` is the true CoM state (see [`OpenLoopWalker::tick`]).
+    pub fn tick(&mut self, m: &Measurement, ankle: &ComState) -> WorldCommand {
         match self {
-            Walker::OpenLoop(w) => w.tick(m),
+            Walker::OpenLoop(w) => w.tick(m, ankle),
             Walker::CaptureStep(w) => w.tick(m),
         }
     }

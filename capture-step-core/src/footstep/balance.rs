@@ -66,8 +66,8 @@ pub struct BalanceParams {
     /// The tipping guard of Eq. (27) ([`tipping_guarded_lateral_zmp`]) and its margin
     /// (m), or `None` for Eq. (27) as printed.
     pub tipping_guard_margin: Option<f32>,
-    /// Below this time left (s; the control period) Eqs. (27) and (29) give zero.
-    pub min_zmp_horizon: f32,
+    /// The horizon floor of Eqs. (27) and (29), s (see [`zmp_offset_to_reach`]).
+    pub zmp_horizon_floor: f32,
 }
 
 /// The cases of Eq. (28) / Fig. 10, in the crate's total order (see [`step_time`]).
@@ -137,70 +137,83 @@ pub struct BalanceOutput {
 }
 
 /// Eqs. (27) and (29): the ZMP offset (unbounded, m) that brings a pendulum from
-/// (`position`, `velocity`) to `target` in `time` seconds:
+/// (`position`, `velocity`) to the `target` position in `time` seconds:
 /// (x·cosh(CT) + ẋ/C·sinh(CT) − target) / (cosh(CT) − 1).
 ///
 /// The denominator is evaluated as 2·sinh²(CT/2) (no cancellation for small T).
 ///
-/// **The T → 0 limit.** As T → 0 the denominator vanishes like C²T²/2 and the offset
-/// grows without bound in the direction of any position error, however tiny, while
-/// its effect on the end state vanishes: the ZMP has no time left to act. Within the
-/// last `min_time` seconds (one control period ρ in the controller) the offset is
-/// therefore **zero**. (Flooring T at ρ instead would be wrong: on the nominal orbit
-/// with less than ρ left the CoM would be asked to reach s later than it does, and the
-/// ZMP would saturate.) A bang-bang ZMP in the last instants of each step otherwise
-/// injects velocity errors that the sagittal loop does not damp (`docs/paper-notes.md`).
-/// Finite for finite input, never NaN.
+/// **The horizon floor.** As T → 0 the denominator vanishes like C²T²/2: the offset
+/// grows without bound in the direction of any error, however tiny, while its effect
+/// on the end state vanishes. A 0.1 mm error 20 ms before the exchange asks for a
+/// 10 cm ZMP, so a real robot's noise or a latency off by a millisecond pins the ZMP at
+/// its bound at the end of every step (`docs/paper-notes.md`, N2 and N9). Below
+/// `horizon_floor` (s) the offset therefore aims further: at the target trajectory
+/// continued by the free pendulum (Z = 0) to `horizon_floor`, i.e. at
+/// x(h − T, target) for h = `horizon_floor`. On the nominal orbit that is where the CoM
+/// goes with Z = 0, so the nominal case still gives Z = 0 exactly, and the gain on a
+/// position error is at most cosh(Ch)/(cosh(Ch) − 1). A NaN time gives 0. Finite for finite input,
+/// never NaN.
 pub fn zmp_offset_to_reach(
     pendulum_constant: f32,
     state: AxisState,
-    target: f32,
+    target: AxisState,
     time: f32,
-    min_time: f32,
+    horizon_floor: f32,
 ) -> f32 {
-    if time.is_nan() || time < min_time {
+    if time.is_nan() {
         return 0.0;
     }
-    let u = pendulum_constant * time;
+    let time = time.max(0.0);
+    let (horizon, target_position) = if time >= horizon_floor {
+        (time, target.position)
+    } else {
+        (
+            horizon_floor,
+            lipm::position_at(pendulum_constant, horizon_floor - time, target),
+        )
+    };
+    let u = pendulum_constant * horizon;
     let half = math::sinh(0.5 * u);
     let denominator = (2.0 * half * half).max(1e-30);
     let numerator = state.position * math::cosh(u)
         + state.velocity / pendulum_constant * math::sinh(u)
-        - target;
+        - target_position;
     let z = numerator / denominator;
-    if z.is_nan() { 0.0 } else { z }
+    if z.is_finite() { z } else { 0.0 }
 }
 
-/// Eq. (27): lateral ZMP offset Z_y, bounded, that takes the CoM to s_y at Ť.
+/// Eq. (27): lateral ZMP offset Z_y, bounded, that takes the CoM to s_y at Ť
+/// (`nominal_exchange` is the lateral part of s: position and velocity).
 pub fn lateral_zmp_offset(
     params: &BalanceParams,
     com: &ComState,
-    nominal_exchange_y: f32,
+    nominal_exchange: AxisState,
     nominal_step_time: f32,
 ) -> f32 {
     let z = zmp_offset_to_reach(
         params.shape.pendulum_constant,
         com.lateral(),
-        nominal_exchange_y,
+        nominal_exchange,
         nominal_step_time,
-        params.min_zmp_horizon,
+        params.zmp_horizon_floor,
     );
     math::clamp(z, params.zmp_bounds.y_min, params.zmp_bounds.y_max)
 }
 
-/// Eq. (29): sagittal ZMP offset Z_x, bounded, that takes the CoM to s_x at T.
+/// Eq. (29): sagittal ZMP offset Z_x, bounded, that takes the CoM to s_x at T
+/// (`nominal_exchange` is the sagittal part of s: position and velocity).
 pub fn sagittal_zmp_offset(
     params: &BalanceParams,
     com: &ComState,
-    nominal_exchange_x: f32,
+    nominal_exchange: AxisState,
     step_time: f32,
 ) -> f32 {
     let z = zmp_offset_to_reach(
         params.shape.pendulum_constant,
         com.sagittal(),
-        nominal_exchange_x,
+        nominal_exchange,
         step_time,
-        params.min_zmp_horizon,
+        params.zmp_horizon_floor,
     );
     math::clamp(z, params.zmp_bounds.x_min, params.zmp_bounds.x_max)
 }
@@ -468,14 +481,14 @@ pub fn balance_control(
     support: Side,
 ) -> BalanceOutput {
     let c = params.shape.pendulum_constant;
-    let zmp_y = lateral_zmp_offset(params, com, nominal_exchange.y, nominal_step_time);
+    let zmp_y = lateral_zmp_offset(params, com, nominal_exchange.lateral(), nominal_step_time);
     let zmp_y = match params.tipping_guard_margin {
         Some(margin) => tipping_guarded_lateral_zmp(params, com, zmp_y, support, margin).0,
         None => zmp_y,
     };
     let (t, case) = step_time(params, com, nominal_exchange.y, zmp_y, support);
     let zmp = Zmp {
-        x: sagittal_zmp_offset(params, com, nominal_exchange.x, t),
+        x: sagittal_zmp_offset(params, com, nominal_exchange.sagittal(), t),
         y: zmp_y,
     };
     let achievable = lipm::predict(c, com, &zmp, t);
@@ -546,7 +559,7 @@ mod tests {
         ) {
             // s = x(T, c − Z, ċ) + Z (Eq. 14 with the pivot at Z), for the unbounded Z.
             let state = AxisState { position: x, velocity: v };
-            let z = zmp_offset_to_reach(c(), state, target, t, 0.01);
+            let z = zmp_offset_to_reach(c(), state, AxisState { position: target, velocity: 0.0 }, t, 0.01);
             prop_assume!(z.abs() < 2.0);
             let reached = lipm::position_at(c(), t, AxisState { position: x - z, velocity: v }) + z;
             prop_assert!((reached - target).abs() < 2e-4 * (1.0 + z.abs()), "{reached} vs {target} (Z = {z})");
@@ -556,8 +569,9 @@ mod tests {
         fn bounded_offsets_stay_in_bounds(x in -1.0f32..1.0, v in -3.0f32..3.0, s in -0.3f32..0.3, t in 0.0f32..2.0) {
             let p = params();
             let com = ComState { x, vx: v, y: x, vy: v };
-            let zy = lateral_zmp_offset(&p, &com, s, t);
-            let zx = sagittal_zmp_offset(&p, &com, s, t);
+            let target = AxisState { position: s, velocity: v };
+            let zy = lateral_zmp_offset(&p, &com, target, t);
+            let zx = sagittal_zmp_offset(&p, &com, target, t);
             prop_assert!(zy >= p.zmp_bounds.y_min && zy <= p.zmp_bounds.y_max);
             prop_assert!(zx >= p.zmp_bounds.x_min && zx <= p.zmp_bounds.x_max);
         }
@@ -761,21 +775,65 @@ mod tests {
     }
 
     #[test]
-    fn zero_time_limit_of_eqs_27_and_29_is_defined() {
+    fn zero_time_limit_of_eqs_27_and_29_is_defined_and_bounded() {
         let p = params();
+        let c = c();
+        // On a free pendulum trajectory the offset is zero whatever the time left: the
+        // target trajectory continued to the horizon floor is where the CoM goes.
+        let start = AxisState {
+            position: 0.05,
+            velocity: 0.3,
+        };
+        for t in [0.0f32, 1e-9, 1e-4, 0.009, 0.05, 0.099, 0.2, 0.5] {
+            let target = lipm::predict_axis(c, t, start);
+            let z = zmp_offset_to_reach(c, start, target, t, p.zmp_horizon_floor);
+            assert!(z.abs() < 1e-4, "t = {t}: Z = {z}");
+        }
+        // An error of 1 mm asks for at most 1 mm·cosh(Ch)/(cosh(Ch) − 1) (h = horizon
+        // floor) as the time left goes to zero, instead of growing without bound.
+        let ch = libm::coshf(c * p.zmp_horizon_floor);
+        let gain_bound = ch / (ch - 1.0);
+        for t in [0.0f32, 1e-6, 0.001, 0.01, 0.05, 0.0999] {
+            let target = lipm::predict_axis(c, t, start);
+            let off = AxisState {
+                position: target.position + 0.001,
+                ..target
+            };
+            let z = zmp_offset_to_reach(c, start, off, t, p.zmp_horizon_floor);
+            assert!(
+                z.is_finite() && z.abs() <= 0.001 * gain_bound * 1.01,
+                "t = {t}: Z = {z}"
+            );
+        }
+        // Bounded offsets stay within the ZMP bounds at T = 0.
         let com = ComState {
             x: 0.05,
             vx: 0.3,
             y: 0.19,
             vy: 0.1,
         };
-        for t in [0.0f32, 1e-9, 1e-4, 0.009] {
-            assert_eq!(lateral_zmp_offset(&p, &com, 0.1969, t), 0.0);
-            assert_eq!(sagittal_zmp_offset(&p, &com, 0.0653, t), 0.0);
-        }
-        // With a period left the offsets act again, within bounds.
-        let z = sagittal_zmp_offset(&p, &com, 0.0653, 0.011);
-        assert!(z != 0.0 && z.abs() <= p.zmp_bounds.x_max);
+        let z = sagittal_zmp_offset(
+            &p,
+            &com,
+            AxisState {
+                position: 0.0653,
+                velocity: 0.2,
+            },
+            0.0,
+        );
+        assert!(z.is_finite() && z.abs() <= p.zmp_bounds.x_max);
+        assert_eq!(
+            sagittal_zmp_offset(
+                &p,
+                &com,
+                AxisState {
+                    position: 0.0653,
+                    velocity: 0.2
+                },
+                f32::NAN
+            ),
+            0.0
+        );
     }
 
     #[test]

@@ -123,6 +123,33 @@ impl PredictiveFilter {
         self.time_since_exchange = 0.0;
     }
 
+    /// Replaces the model state mx (after carrying it along the timeline); a model that
+    /// is not initialised stays uninitialised.
+    pub fn set_model(&mut self, model: ComState) {
+        if self.initialised {
+            self.model = model;
+        }
+    }
+
+    /// Shifts the model's position by (−x, −y) (m) without touching t_s: a correction
+    /// of where the current support foot lies.
+    pub fn relocate_model_only(&mut self, x: f32, y: f32) {
+        self.model.x -= x;
+        self.model.y -= y;
+    }
+
+    /// Advances t_s by `t` seconds (saturating).
+    pub fn advance_clock(&mut self, t: f32) {
+        if t.is_finite() && t > 0.0 {
+            self.time_since_exchange = (self.time_since_exchange + t).min(1.0e3);
+        }
+    }
+
+    /// Restarts t_s (a support exchange was crossed).
+    pub fn restart_clock(&mut self) {
+        self.time_since_exchange = 0.0;
+    }
+
     /// Advances the model state mx by `t` seconds of the LIPM with ZMP offset `zmp`
     /// (Eq. 20), and t_s with it. A model that is not initialised stays as it is.
     pub fn advance(&mut self, pendulum_constant: f32, zmp: &Zmp, t: f32) {

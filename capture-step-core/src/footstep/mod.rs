@@ -14,6 +14,7 @@ pub mod balance;
 pub mod filter;
 pub mod lipm;
 pub mod reference;
+pub mod timeline;
 
 pub use balance::{
     Amplitude, BalanceOutput, Offset2, SagittalStepStrategy, StepTimeCase, ZmpBounds,
@@ -27,6 +28,7 @@ use crate::math;
 use balance::BalanceParams;
 use filter::{FilterParams, PredictiveFilter};
 use reference::{NominalStepTimer, ReferenceShape};
+use timeline::{FramedState, Period, StepLimits, Timeline};
 
 /// Every parameter of Footstep Control, SI units, the paper's conventions.
 ///
@@ -62,6 +64,10 @@ pub struct FootstepConfig {
     pub filter_min_blend: f32,
     /// Bounds of the ZMP offset Z (support frame), m.
     pub zmp_bounds: ZmpBounds,
+    /// Horizon floor h of Eqs. (27) and (29), s: within the last h of a step the ZMP
+    /// aims at the nominal trajectory h ahead instead of at the exchange, which bounds
+    /// its gain on an error (see [`balance::zmp_offset_to_reach`]).
+    pub zmp_horizon_floor: f32,
     /// c_x^max: sagittal CoM distance at which a step is due (Fig. 10b), m (±).
     pub sagittal_com_limit: f32,
     /// Guard Eq. (27) against tipping (Fig. 10d tested about the foot's far edge, and a
@@ -83,6 +89,18 @@ pub struct FootstepConfig {
     pub max_step_width: f32,
     /// How the sagittal footstep is chosen (Eq. 30 or the deadbeat extension).
     pub sagittal_step: SagittalStepStrategy,
+    /// How long (s) the filter's model may stand on the foot of an executed support
+    /// exchange that the measured support foot does not show yet, before the
+    /// measurement is believed (the model is reset to it, flagged). Covers a support
+    /// detection slower than the configured latency.
+    pub exchange_tolerance: f32,
+    /// How far (0 = not at all, 1 = fully) the filter's model is moved, at each support
+    /// exchange the measurement shows, from where the commanded footstep lands to where
+    /// the measurement says the new foot is (the jump of the measured state between the
+    /// two frames). 0 trusts the motion side to realise the footstep exactly (a world
+    /// that does); on a robot whose gait realises steps only approximately, the
+    /// measurement knows better, at the price of its noise.
+    pub measured_landing_weight: f32,
     /// Closed loop (capture steps) if true; open loop (A = V̌, T = Ť) if false.
     pub closed_loop: bool,
 }
@@ -112,6 +130,7 @@ impl Default for FootstepConfig {
                 y_min: -0.03,
                 y_max: 0.03,
             },
+            zmp_horizon_floor: 0.1,
             sagittal_com_limit: 0.15,
             lateral_tipping_guard: true,
             tipping_guard_margin: 0.01,
@@ -121,6 +140,8 @@ impl Default for FootstepConfig {
             min_step_width: 0.30,
             max_step_width: 0.50,
             sagittal_step: SagittalStepStrategy::Symmetric,
+            exchange_tolerance: 0.1,
+            measured_landing_weight: 0.5,
             closed_loop: true,
         }
     }
@@ -154,6 +175,26 @@ impl FootstepConfig {
         check::positive("footstep.sagittal_exchange", self.sagittal_exchange)?;
         check::range("footstep.control_period", self.control_period, 1e-4, 0.1)?;
         check::range("footstep.latency", self.latency, 0.0, 0.5)?;
+        let longest_latency = (timeline::CAPACITY - 4) as f32 * self.control_period;
+        if self.latency > longest_latency {
+            return Err(check::invalid(
+                "footstep.latency",
+                self.latency,
+                "must not exceed 28 control periods (the commanded past footstep control keeps)",
+            ));
+        }
+        check::range(
+            "footstep.measured_landing_weight",
+            self.measured_landing_weight,
+            0.0,
+            1.0,
+        )?;
+        check::range(
+            "footstep.exchange_tolerance",
+            self.exchange_tolerance,
+            self.control_period,
+            1.0,
+        )?;
         check::non_negative("footstep.filter_gain", self.filter_gain)?;
         check::range("footstep.step_noise_time", self.step_noise_time, 1e-4, 1.0)?;
         check::range("footstep.filter_min_blend", self.filter_min_blend, 0.0, 1.0)?;
@@ -162,6 +203,12 @@ impl FootstepConfig {
         check::range("footstep.zmp_bounds.x_max", z.x_max, 0.0, 1.0)?;
         check::range("footstep.zmp_bounds.y_min", z.y_min, -1.0, 0.0)?;
         check::range("footstep.zmp_bounds.y_max", z.y_max, 0.0, 1.0)?;
+        check::range(
+            "footstep.zmp_horizon_floor",
+            self.zmp_horizon_floor,
+            self.control_period,
+            1.0,
+        )?;
         check::positive("footstep.sagittal_com_limit", self.sagittal_com_limit)?;
         check::range(
             "footstep.tipping_guard_margin",
@@ -235,7 +282,7 @@ impl FootstepConfig {
             min_step_width: self.min_step_width,
             max_step_width: self.max_step_width,
             sagittal_step: self.sagittal_step,
-            min_zmp_horizon: self.control_period,
+            zmp_horizon_floor: self.zmp_horizon_floor,
             tipping_guard_margin: if self.lateral_tipping_guard {
                 Some(self.tipping_guard_margin)
             } else {
@@ -271,12 +318,21 @@ pub struct FootstepFaults {
     pub measurement_clamped: bool,
     /// The command was not finite or outside [−1, 1]³ and was sanitised.
     pub command_sanitized: bool,
+    /// The filter's model left the plausible range and was reset to the measurement.
+    pub model_reset: bool,
+    /// The model crossed an executed support exchange that the measurement did not show
+    /// within `exchange_tolerance`; the model was reset to the measurement.
+    pub exchange_mismatch: bool,
 }
 
 impl FootstepFaults {
     /// True if any fault is raised.
     pub fn any(&self) -> bool {
-        self.measurement_rejected || self.measurement_clamped || self.command_sanitized
+        self.measurement_rejected
+            || self.measurement_clamped
+            || self.command_sanitized
+            || self.model_reset
+            || self.exchange_mismatch
     }
 }
 
@@ -326,21 +382,74 @@ pub struct FootstepOutput {
 }
 
 /// Plausible CoM positions (m) and velocities (m/s); beyond them a measurement is
-/// clamped (and flagged), so that no later arithmetic can overflow.
-const PLAUSIBLE_POSITION: f32 = 5.0;
-const PLAUSIBLE_VELOCITY: f32 = 20.0;
+/// clamped (and flagged), and a filter model beyond them is reset to the measurement
+/// (and flagged), so that no later arithmetic can overflow.
+pub const PLAUSIBLE_POSITION: f32 = 5.0;
+/// See [`PLAUSIBLE_POSITION`].
+pub const PLAUSIBLE_VELOCITY: f32 = 20.0;
+
+/// A support exchange the motion side (the motion generator, or a world that realises
+/// the commanded steps) executed: footstep control's own clock for the step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Exchange {
+    /// The foot that supports after the exchange.
+    pub support: Side,
+    /// How long before this tick it happened, s (within the last one or two periods).
+    pub age: f32,
+}
+
+/// What footstep control gets each control period.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct FootstepInput {
+    /// V̌, the walking command (sanitised here: NaN → 0, clamped to [−1, 1]³).
+    pub command: Command,
+    /// rx: the CoM state from state estimation, in the frame of `measured_support`.
+    /// It describes the robot `latency` seconds ago (the configured l).
+    pub measured: ComState,
+    /// The support foot state estimation reports with `measured` (as old as it).
+    pub measured_support: Side,
+    /// Time since the previous period, s; not finite or outside (0, 10ρ] counts as ρ.
+    pub dt: f32,
+    /// The support exchange the motion side executed since the previous period, if any.
+    /// `None` when the caller has no motion-side clock: the exchange is then taken
+    /// from the measurement (at the instant it describes), as in the paper.
+    pub executed_exchange: Option<Exchange>,
+}
 
 /// Algorithm 6.1, once per control period, with its state: the predictive filter's
-/// model, the nominal step timer Ť, and the last support foot and output.
+/// model, the commanded past ([`timeline`]), the nominal step timer Ť, and the support
+/// foot on footstep control's own clock.
+///
+/// # Latency and the support exchange
+/// The step has one clock: footstep control's own. Its support foot λ changes when the
+/// motion side executes the exchange it commanded ([`FootstepInput::executed_exchange`]),
+/// Ť restarts then, and balance control runs for λ on the state predicted to *now*.
+/// The measurement is l old: the filter's model mx lives at the measurement's instant
+/// and is carried along the commanded periods by the LIPM, relocated at each executed
+/// exchange to where that step's footstep lands (the CoM then plus S', within the step
+/// limits, bounded). The measured support foot reconciles the two: it may show the
+/// exchange earlier (the model is relocated then), or later (the model coasts without
+/// blending for up to `exchange_tolerance`, then is reset to the measurement, flagged).
+/// A measured exchange with no executed one (a caller without a motion-side clock, or a
+/// foot that came down unasked) moves λ too. tx is mx carried from the measurement's
+/// instant to now along the same timeline. See `docs/paper-notes.md`, "Latency and
+/// the support exchange".
 ///
 /// ```
-/// use capture_step_core::footstep::{Command, ComState, FootstepConfig, FootstepController};
+/// use capture_step_core::footstep::{Command, ComState, FootstepConfig, FootstepController, FootstepInput};
 /// use capture_step_core::Side;
 ///
 /// let mut controller = FootstepController::new(&FootstepConfig::default())?;
 /// // Every control period: the CoM state in the support-foot frame, and the support foot.
-/// let com = ComState { x: 0.0, vx: 0.0, y: 0.19, vy: -0.1 };
-/// let out = controller.update(Command::new(0.5, 0.0, 0.0), &com, Side::Right, None);
+/// let out = controller.update(&FootstepInput {
+///     command: Command::new(0.5, 0.0, 0.0),
+///     measured: ComState { x: 0.0, vx: 0.0, y: 0.19, vy: -0.1 },
+///     measured_support: Side::Right,
+///     dt: 0.01,
+///     executed_exchange: None,
+/// });
 /// // A and T go to the motion generator.
 /// assert!(out.step_time >= 0.0 && out.amplitude.x.is_finite());
 /// # Ok::<(), capture_step_core::ConfigError>(())
@@ -351,6 +460,22 @@ pub struct FootstepController {
     config: FootstepConfig,
     filter: PredictiveFilter,
     timer: NominalStepTimer,
+    timeline: Timeline,
+    /// λ on footstep control's clock.
+    support: Side,
+    /// The support foot of the model mx (the measurement's instant).
+    model_support: Side,
+    /// The measured support foot of the previous period.
+    measured_support: Side,
+    /// How far back the model state lies, s (l once running).
+    model_age: f32,
+    /// How long the model has been on another foot than the measurement, s.
+    mismatch_time: f32,
+    /// The landing the model was relocated by at its last exchange, until the measured
+    /// support foot confirms the exchange (then it is corrected by the measurement).
+    unconfirmed_landing: Option<Offset2>,
+    /// The previous period's measurement (clamped), in its support frame.
+    previous_measurement: ComState,
     last: Option<FootstepOutput>,
     closed_loop: bool,
 }
@@ -363,6 +488,14 @@ impl FootstepController {
             config: *config,
             filter: PredictiveFilter::new(),
             timer: NominalStepTimer::default(),
+            timeline: Timeline::default(),
+            support: Side::Right,
+            model_support: Side::Right,
+            measured_support: Side::Right,
+            model_age: 0.0,
+            mismatch_time: 0.0,
+            unconfirmed_landing: None,
+            previous_measurement: ComState::default(),
             last: None,
             closed_loop: config.closed_loop,
         })
@@ -383,11 +516,15 @@ impl FootstepController {
         self.closed_loop
     }
 
-    /// Forgets all state (filter, timer, last support); the next tick starts afresh.
+    /// Forgets all state (filter, timeline, timer, support); the next tick starts afresh.
     pub fn reset(&mut self) {
         self.filter.reset();
+        self.timeline.clear();
         self.timer = NominalStepTimer::default();
         self.last = None;
+        self.mismatch_time = 0.0;
+        self.model_age = 0.0;
+        self.unconfirmed_landing = None;
     }
 
     /// The last output, if any.
@@ -395,116 +532,233 @@ impl FootstepController {
         self.last.as_ref()
     }
 
-    /// FOOTSTEPCONTROL(V̌, c, λ): one control period.
-    ///
-    /// `measured` is the CoM state rx from state estimation, in the frame of the
-    /// `support` foot. A change of `support` is a support exchange: Ť restarts at the
-    /// nominal step duration and the filter's model is relocated to the new foot (at
-    /// the footstep location commanded last).
-    ///
-    /// On the tick a support exchange is seen, the filter's model is advanced in the old
-    /// frame up to the exchange and in the new one after it, and Ť starts that much
-    /// shorter. When it happened is `time_since_exchange` (s before this measurement) if
-    /// given and within [0, ρ]; otherwise it is inferred from the step time commanded
-    /// last tick (an exchange commanded inside that period happened when commanded, as
-    /// the motion generator realises T); otherwise it is taken to be at this
-    /// measurement, as in the paper. Ignored on ticks without an exchange.
-    ///
-    /// Never panics; every output is finite, T ∈ [0, T_max],
-    /// |A_x| ≤ [`FootstepConfig::max_sagittal_amplitude`].
-    pub fn update(
-        &mut self,
-        command: Command,
-        measured: &ComState,
-        support: Side,
-        time_since_exchange: Option<f32>,
-    ) -> FootstepOutput {
-        let period = self.config.control_period;
-        self.update_for_period(command, measured, support, time_since_exchange, period)
+    fn step_limits(&self) -> StepLimits {
+        StepLimits {
+            max_sagittal_step: self.config.max_sagittal_step,
+            min_step_width: self.config.min_step_width,
+            max_step_width: self.config.max_step_width,
+        }
     }
 
-    /// [`update`](Self::update) for a control period of `period` seconds instead of the
-    /// configured ρ (a loop with jitter): the filter's model and Ť advance by it. A
-    /// `period` that is not finite or outside (0, 10ρ] counts as ρ.
-    pub fn update_for_period(
-        &mut self,
-        command: Command,
-        measured: &ComState,
-        support: Side,
-        time_since_exchange: Option<f32>,
-        period: f32,
-    ) -> FootstepOutput {
+    /// FOOTSTEPCONTROL(V̌, c, λ): one control period (see the type's docs for how the
+    /// latency and the support exchange are handled).
+    ///
+    /// Never panics; every output is finite, T ∈ [0, T_max],
+    /// |A_x| ≤ [`FootstepConfig::max_sagittal_amplitude`], and the filter's model stays
+    /// within [`PLAUSIBLE_POSITION`] / [`PLAUSIBLE_VELOCITY`].
+    pub fn update(&mut self, input: &FootstepInput) -> FootstepOutput {
         let cfg = self.config;
         let shape = cfg.shape();
         let filter_params = cfg.filter_params();
-        let dt = if period > 0.0 && period <= 10.0 * cfg.control_period {
-            period
+        let c = cfg.pendulum_constant;
+        let limits = self.step_limits();
+        let latency = cfg.latency;
+        let dt = if input.dt > 0.0 && input.dt <= 10.0 * cfg.control_period {
+            input.dt
         } else {
             cfg.control_period
         };
         let mut faults = FootstepFaults::default();
-        let clean = command.sanitized();
-        faults.command_sanitized = clean != command;
-        let command = clean;
-
-        let (rx, clamped) = clamp_measurement(measured);
+        let command = input.command.sanitized();
+        faults.command_sanitized = command != input.command;
+        let (rx, clamped) = clamp_measurement(&input.measured);
         faults.measurement_clamped = clamped;
+        let measured_support = input.measured_support;
 
-        let exchanged = match &self.last {
-            Some(last) => last.support != support,
-            None => true,
-        };
-
-        // REFERENCETRAJECTORY (also gives the step duration Ť restarts at).
-        let nominal = reference::reference_trajectory(&shape, &command, support);
-
-        // PREDICTIVEFILTER: advance the model mx over the last period, relocating it at
-        // an exchange, then blend rx in.
-        match (&self.last, exchanged) {
-            (Some(last), false) => {
-                self.filter.advance(cfg.pendulum_constant, &last.zmp, dt);
-                self.timer.decrement(dt);
-            }
-            (Some(last), true) => {
-                let after = match time_since_exchange {
-                    Some(t) if t >= 0.0 && t <= dt => t,
-                    // Without a hint: the motion generator realises the commanded T, so an
-                    // exchange commanded to fall inside the last period happened then.
-                    _ if last.step_time > 0.0 && last.step_time <= dt => dt - last.step_time,
-                    _ => 0.0,
-                };
-                self.filter
-                    .advance(cfg.pendulum_constant, &last.zmp, dt - after);
-                self.filter
-                    .relocate(last.footstep_location.x, last.footstep_location.y);
-                self.filter
-                    .advance(cfg.pendulum_constant, &Zmp::default(), after);
-                self.timer.restart(nominal.step_duration - after);
-            }
-            (None, _) => {
+        let mut exchanged = false;
+        match self.last {
+            None => {
+                // Start: the measurement's foot supports, the model is the measurement.
                 self.filter.reset();
-                self.timer.restart(nominal.step_duration);
+                self.timeline.clear();
+                self.support = measured_support;
+                self.model_support = measured_support;
+                self.measured_support = measured_support;
+                self.model_age = latency;
+                self.mismatch_time = 0.0;
+                let duration = reference::nominal_step_duration(&shape, &command, measured_support);
+                self.timer.restart(duration - latency);
+                exchanged = true;
+            }
+            Some(last) => {
+                // The period that just ended, as commanded.
+                self.timeline.push(Period {
+                    duration: dt,
+                    support: last.support,
+                    zmp: last.zmp,
+                    footstep: last.footstep,
+                    exchange_after: None,
+                });
+                self.timer.decrement(dt);
+                // Footstep control's clock: the exchange the motion side executed.
+                if let Some(e) = input.executed_exchange {
+                    if e.support != self.support {
+                        let age = if e.age.is_finite() {
+                            math::clamp(e.age, 0.0, 2.0 * dt)
+                        } else {
+                            0.0
+                        };
+                        self.timeline.record_exchange(age, self.support);
+                        self.support = e.support;
+                        let duration =
+                            reference::nominal_step_duration(&shape, &command, e.support);
+                        self.timer.restart(duration - age);
+                        exchanged = true;
+                    }
+                }
+                // Carry the model from its instant to the new measurement's instant.
+                let from = self.model_age + dt;
+                let mut state = FramedState {
+                    com: *self.filter.model(),
+                    support: self.model_support,
+                };
+                let crossed = self
+                    .timeline
+                    .integrate(c, &limits, &mut state, from, latency);
+                self.filter.set_model(state.com);
+                self.filter.advance_clock(from - latency);
+                if crossed.is_some() {
+                    self.filter.restart_clock();
+                    self.unconfirmed_landing = crossed;
+                }
+                self.model_support = state.support;
+                self.model_age = latency;
             }
         }
-        let (blend, rejected) = self.filter.correct(&filter_params, &rx);
+
+        // Reconcile the model's support foot with the measured one.
+        let measured_flipped = measured_support != self.measured_support;
+        self.measured_support = measured_support;
+        let mut blend_allowed = true;
+        if self.model_support != measured_support {
+            if measured_flipped {
+                // The measurement shows an exchange the model has not reached: it came
+                // earlier than executed, or without an executed one.
+                let pending = self
+                    .timeline
+                    .take_exchange_younger_than(latency, measured_support);
+                let footstep = pending
+                    .or_else(|| self.timeline.latest_footstep_off(self.model_support))
+                    .or(self.last.map(|l| l.footstep))
+                    .unwrap_or_default();
+                let landing = limits.landing(self.filter.model(), &footstep, self.model_support);
+                self.filter.relocate(landing.x, landing.y);
+                self.unconfirmed_landing = Some(landing);
+                self.model_support = measured_support;
+                if pending.is_none() && self.support != measured_support {
+                    // Nothing was executed: the step ended at the measurement's instant.
+                    self.support = measured_support;
+                    let duration =
+                        reference::nominal_step_duration(&shape, &command, measured_support);
+                    self.timer.restart(duration - latency);
+                    exchanged = true;
+                }
+                self.mismatch_time = 0.0;
+            } else {
+                // The model crossed an executed exchange the measurement does not show
+                // yet: coast, and after the tolerance believe the measurement.
+                self.mismatch_time += dt;
+                blend_allowed = false;
+                if self.mismatch_time > cfg.exchange_tolerance {
+                    faults.exchange_mismatch = true;
+                    self.filter.reset();
+                    self.model_support = measured_support;
+                    self.timeline.clear();
+                    self.unconfirmed_landing = None;
+                    if self.support != measured_support {
+                        self.support = measured_support;
+                        exchanged = true;
+                    }
+                    self.mismatch_time = 0.0;
+                    blend_allowed = true;
+                }
+            }
+        } else {
+            self.mismatch_time = 0.0;
+        }
+
+        // Where the foot actually went: at the measured exchange the measurement jumps
+        // from the old foot's frame to the new one's; the jump (one period apart, carried
+        // by the free pendulum) is the new foot's position in the old frame. The model's
+        // landing is moved toward it by `measured_landing_weight`.
+        if measured_flipped && self.model_support == measured_support {
+            if let Some(landing) = self.unconfirmed_landing.take() {
+                let before = lipm::predict(c, &self.previous_measurement, &Zmp::default(), dt);
+                let measured_landing = Offset2 {
+                    x: before.x - rx.x,
+                    y: before.y - rx.y,
+                };
+                if measured_landing.x.is_finite() && measured_landing.y.is_finite() {
+                    let measured_landing =
+                        limits.clamp(&measured_landing, measured_support.other());
+                    let w = cfg.measured_landing_weight;
+                    self.filter.relocate_model_only(
+                        w * (measured_landing.x - landing.x),
+                        w * (measured_landing.y - landing.y),
+                    );
+                }
+            }
+        }
+        self.previous_measurement = rx;
+
+        // PREDICTIVEFILTER: blend rx into mx (Eqs. 24–26), keep mx plausible.
+        let (blend, rejected) = if blend_allowed {
+            self.filter.correct(&filter_params, &rx)
+        } else {
+            (0.0, false)
+        };
         faults.measurement_rejected = rejected;
-        let filtered = filter::FilterOutput {
-            model: *self.filter.model(),
-            // tx assumes the ZMP of the last command keeps acting over the latency.
-            predicted: self.filter.latency_prediction(
-                &filter_params,
-                &self
-                    .last
-                    .filter(|_| !exchanged)
-                    .map(|o| o.zmp)
-                    .unwrap_or_default(),
-            ),
-            blend,
-            measurement_rejected: rejected,
+        if !plausible(self.filter.model()) {
+            faults.model_reset = true;
+            self.filter.reset();
+            let _ = self.filter.correct(&filter_params, &rx);
+        }
+        // tx: mx carried from the measurement's instant to now.
+        let mut predicted = FramedState {
+            com: *self.filter.model(),
+            support: self.model_support,
+        };
+        self.timeline
+            .integrate(c, &limits, &mut predicted, latency, 0.0);
+        if predicted.support != self.support {
+            // The timeline does not reach back far enough (after a reset): take the
+            // step at once with the newest footstep.
+            let footstep = self
+                .timeline
+                .latest_footstep_off(predicted.support)
+                .unwrap_or_default();
+            let landing = limits.landing(&predicted.com, &footstep, predicted.support);
+            predicted.com.x -= landing.x;
+            predicted.com.y -= landing.y;
+        }
+        let predicted = if plausible(&predicted.com) {
+            predicted.com
+        } else {
+            faults.model_reset = true;
+            clamp_measurement(&predicted.com).0
+        };
+        let predicted = if predicted.is_finite() {
+            predicted
+        } else {
+            ComState::default()
         };
 
+        let support = self.support;
+        let nominal = reference::reference_trajectory(&shape, &command, support);
         let nominal_step_time = self.timer.remaining;
-
+        let common = FootstepOutput {
+            nominal: nominal.exchange_state,
+            nominal_step_duration: nominal.step_duration,
+            nominal_step_time,
+            support,
+            support_exchanged: exchanged,
+            measured: rx,
+            filtered: *self.filter.model(),
+            predicted,
+            blend,
+            faults,
+            ..FootstepOutput::default()
+        };
         let output = if self.closed_loop {
             // BALANCECONTROL.
             let b = balance::balance_control(
@@ -512,7 +766,7 @@ impl FootstepController {
                 &command,
                 &nominal.exchange_state,
                 nominal_step_time,
-                &filtered.predicted,
+                &predicted,
                 support,
             );
             FootstepOutput {
@@ -525,15 +779,7 @@ impl FootstepController {
                 step_time_case: b.step_time_case,
                 footstep_limited: b.footstep_limited,
                 open_loop: false,
-                ..self.common(
-                    &nominal,
-                    nominal_step_time,
-                    support,
-                    exchanged,
-                    &rx,
-                    &filtered,
-                    faults,
-                )
+                ..common
             }
         } else {
             let amplitude = Amplitude {
@@ -544,65 +790,32 @@ impl FootstepController {
             let footstep = balance::footstep_from_amplitude(&shape, &command, support, &amplitude);
             let step_time = math::clamp(nominal_step_time, 0.0, cfg.max_step_time);
             // The open-loop gait commands no ZMP; predict the exchange state with Z = 0.
-            let achievable = lipm::predict(
-                cfg.pendulum_constant,
-                &filtered.predicted,
-                &Zmp::default(),
-                step_time,
-            );
+            let achievable = lipm::predict(c, &predicted, &Zmp::default(), step_time);
             FootstepOutput {
                 amplitude,
                 step_time,
                 zmp: Zmp::default(),
                 footstep,
-                footstep_location: Offset2 {
-                    x: achievable.x + footstep.x,
-                    y: achievable.y + footstep.y,
-                },
-                achievable,
+                footstep_location: limits.landing(&achievable, &footstep, support),
+                achievable: clamp_measurement(&achievable).0,
                 step_time_case: StepTimeCase::LateralExchange,
                 footstep_limited: false,
                 open_loop: true,
-                ..self.common(
-                    &nominal,
-                    nominal_step_time,
-                    support,
-                    exchanged,
-                    &rx,
-                    &filtered,
-                    faults,
-                )
+                ..common
             }
         };
         self.last = Some(output);
         output
     }
+}
 
-    #[allow(clippy::too_many_arguments)]
-    fn common(
-        &self,
-        nominal: &reference::NominalStep,
-        nominal_step_time: f32,
-        support: Side,
-        exchanged: bool,
-        rx: &ComState,
-        filtered: &filter::FilterOutput,
-        faults: FootstepFaults,
-    ) -> FootstepOutput {
-        FootstepOutput {
-            nominal: nominal.exchange_state,
-            nominal_step_duration: nominal.step_duration,
-            nominal_step_time,
-            support,
-            support_exchanged: exchanged,
-            measured: *rx,
-            filtered: filtered.model,
-            predicted: filtered.predicted,
-            blend: filtered.blend,
-            faults,
-            ..FootstepOutput::default()
-        }
-    }
+/// True if every component is finite and within the plausible ranges.
+fn plausible(s: &ComState) -> bool {
+    s.is_finite()
+        && math::abs(s.x) <= PLAUSIBLE_POSITION
+        && math::abs(s.y) <= PLAUSIBLE_POSITION
+        && math::abs(s.vx) <= PLAUSIBLE_VELOCITY
+        && math::abs(s.vy) <= PLAUSIBLE_VELOCITY
 }
 
 /// Clamps a measured state into the plausible range; NaN stays NaN (the filter rejects
@@ -693,7 +906,7 @@ mod tests {
             ctl.set_closed_loop(closed_loop);
             for (x, vx, y, vy, cx, cy, cyaw, right, hint) in inputs {
                 let support = if right { Side::Right } else { Side::Left };
-                let out = ctl.update(Command::new(cx, cy, cyaw), &ComState { x, vx, y, vy }, support, Some(hint));
+                let out = ctl.update(&FootstepInput { command: Command::new(cx, cy, cyaw), measured: ComState { x, vx, y, vy }, measured_support: support, dt: 0.01, executed_exchange: Some(Exchange { support: support.other(), age: hint }) });
                 check_output(&cfg, &out)?;
             }
         }
@@ -704,7 +917,7 @@ mod tests {
             let cfg = FootstepConfig::default();
             let mut ctl = FootstepController::new(&cfg).unwrap();
             for _ in 0..50 {
-                let out = ctl.update(Command::new(0.5, 0.0, 0.0), &ComState { x: 0.0, vx, y: -y, vy }, Side::Right, None);
+                let out = ctl.update(&FootstepInput { command: Command::new(0.5, 0.0, 0.0), measured: ComState { x: 0.0, vx, y: -y, vy }, measured_support: Side::Right, dt: 0.01, executed_exchange: None });
                 check_output(&cfg, &out)?;
             }
         }
@@ -721,26 +934,51 @@ mod tests {
             vy: -0.1,
         };
         assert!(
-            !ctl.update(Command::default(), &good, Side::Right, None)
-                .faults
-                .any()
+            !ctl.update(&FootstepInput {
+                command: Command::default(),
+                measured: good,
+                measured_support: Side::Right,
+                dt: 0.01,
+                executed_exchange: None
+            })
+            .faults
+            .any()
         );
         let bad = ComState {
             x: f32::NAN,
             ..good
         };
-        let out = ctl.update(Command::default(), &bad, Side::Right, None);
+        let out = ctl.update(&FootstepInput {
+            command: Command::default(),
+            measured: bad,
+            measured_support: Side::Right,
+            dt: 0.01,
+            executed_exchange: None,
+        });
         assert!(out.faults.measurement_rejected);
-        let out = ctl.update(
-            Command::default(),
-            &ComState { vx: 1e30, ..good },
-            Side::Right,
-            None,
-        );
+        let out = ctl.update(&FootstepInput {
+            command: Command::default(),
+            measured: ComState { vx: 1e30, ..good },
+            measured_support: Side::Right,
+            dt: 0.01,
+            executed_exchange: None,
+        });
         assert!(out.faults.measurement_clamped && !out.faults.measurement_rejected);
-        let out = ctl.update(Command::new(f32::NAN, 2.0, 0.0), &good, Side::Right, None);
+        let out = ctl.update(&FootstepInput {
+            command: Command::new(f32::NAN, 2.0, 0.0),
+            measured: good,
+            measured_support: Side::Right,
+            dt: 0.01,
+            executed_exchange: None,
+        });
         assert!(out.faults.command_sanitized);
-        let out = ctl.update(Command::default(), &good, Side::Right, None);
+        let out = ctl.update(&FootstepInput {
+            command: Command::default(),
+            measured: good,
+            measured_support: Side::Right,
+            dt: 0.01,
+            executed_exchange: None,
+        });
         assert!(!out.faults.any());
     }
 
@@ -822,17 +1060,18 @@ mod tests {
         ctl.set_closed_loop(false);
         let cmd = Command::new(0.3, -0.2, 0.1);
         // Far off the nominal orbit: open loop ignores it.
-        let out = ctl.update(
-            cmd,
-            &ComState {
+        let out = ctl.update(&FootstepInput {
+            command: cmd,
+            measured: ComState {
                 x: 0.1,
                 vx: 0.5,
                 y: 0.1,
                 vy: 0.3,
             },
-            Side::Left,
-            None,
-        );
+            measured_support: Side::Left,
+            dt: 0.01,
+            executed_exchange: None,
+        });
         assert!(out.open_loop);
         assert_eq!(
             out.amplitude,
@@ -843,32 +1082,34 @@ mod tests {
             }
         );
         assert_eq!(out.step_time, out.nominal_step_time);
-        let out2 = ctl.update(
-            cmd,
-            &ComState {
+        let out2 = ctl.update(&FootstepInput {
+            command: cmd,
+            measured: ComState {
                 x: 0.1,
                 vx: 0.5,
                 y: 0.1,
                 vy: 0.3,
             },
-            Side::Left,
-            None,
-        );
+            measured_support: Side::Left,
+            dt: 0.01,
+            executed_exchange: None,
+        });
         assert!((out.step_time - out2.step_time - cfg.control_period).abs() < 1e-6);
         // And back to capture steps at run time.
         ctl.set_closed_loop(true);
         assert!(
-            !ctl.update(
-                cmd,
-                &ComState {
+            !ctl.update(&FootstepInput {
+                command: cmd,
+                measured: ComState {
                     x: 0.0,
                     vx: 0.1,
                     y: -0.2,
                     vy: 0.0
                 },
-                Side::Left,
-                None
-            )
+                measured_support: Side::Left,
+                dt: 0.01,
+                executed_exchange: None
+            })
             .open_loop
         );
     }
