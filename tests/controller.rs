@@ -156,6 +156,29 @@ fn the_command_respects_the_acceleration_and_norm_limits() {
         last = now;
     }
     assert!(last.x < -0.5);
+    // Turning the command from one axis to another at full norm: the per-axis ramps
+    // alone would pass through (0.7, 0.7, 0)·… beyond the norm limit; the applied
+    // command never leaves it.
+    let norm = |c: &Command| libm::sqrtf(c.x * c.x + c.y * c.y + c.yaw * c.yaw);
+    for target in [
+        Command::new(1.0, 0.0, 0.0),
+        Command::new(0.0, 1.0, 0.0),
+        Command::new(0.0, 0.0, -1.0),
+        Command::new(-0.6, -0.6, 0.6),
+        Command::new(1.0, 0.0, 0.0),
+    ] {
+        rig.controller.set_command(target);
+        for _ in 0..300 {
+            rig.tick();
+            let now = rig.controller.telemetry().command;
+            assert!(
+                now.x.is_finite() && norm(&now) <= c.command_norm_limit * (1.0 + 1e-6),
+                "norm {} beyond {} at {now:?}",
+                norm(&now),
+                c.command_norm_limit
+            );
+        }
+    }
 }
 
 #[test]

@@ -8,10 +8,9 @@ use core::fmt;
 pub enum ConfigErrorReason {
     /// The value is NaN or infinite.
     NotFinite,
-    /// The value must be strictly positive.
-    NotPositive,
-    /// The value must be zero or positive.
-    Negative,
+    /// The value is subnormal (non-zero but smaller in magnitude than the smallest normal
+    /// `f32`, about 1.2e-38): no physical parameter is, and arithmetic on it overflows.
+    Subnormal,
     /// The value lies outside `[min, max]`.
     OutOfRange {
         /// Smallest allowed value.
@@ -57,8 +56,9 @@ impl fmt::Display for ConfigError {
         )?;
         match self.reason {
             ConfigErrorReason::NotFinite => write!(f, "must be a finite number"),
-            ConfigErrorReason::NotPositive => write!(f, "must be greater than zero"),
-            ConfigErrorReason::Negative => write!(f, "must not be negative"),
+            ConfigErrorReason::Subnormal => {
+                write!(f, "must be zero or a normal number (it is subnormal)")
+            }
             ConfigErrorReason::OutOfRange { min, max } => {
                 write!(f, "must lie within [{min}, {max}]")
             }
@@ -85,32 +85,15 @@ pub(crate) mod check {
         }
     }
 
-    /// Finite.
+    /// Finite, and zero or normal (subnormals are rejected). Every other check starts
+    /// with this one.
     pub fn finite(parameter: &'static str, value: f32) -> Result<f32, ConfigError> {
-        if value.is_finite() {
-            Ok(value)
-        } else {
+        if !value.is_finite() {
             Err(err(parameter, value, ConfigErrorReason::NotFinite))
-        }
-    }
-
-    /// Finite and > 0.
-    pub fn positive(parameter: &'static str, value: f32) -> Result<f32, ConfigError> {
-        finite(parameter, value)?;
-        if value > 0.0 {
-            Ok(value)
+        } else if value != 0.0 && !value.is_normal() {
+            Err(err(parameter, value, ConfigErrorReason::Subnormal))
         } else {
-            Err(err(parameter, value, ConfigErrorReason::NotPositive))
-        }
-    }
-
-    /// Finite and ≥ 0.
-    pub fn non_negative(parameter: &'static str, value: f32) -> Result<f32, ConfigError> {
-        finite(parameter, value)?;
-        if value >= 0.0 {
             Ok(value)
-        } else {
-            Err(err(parameter, value, ConfigErrorReason::Negative))
         }
     }
 

@@ -174,28 +174,47 @@ impl Default for ControllerConfig {
 impl ControllerConfig {
     /// Checks every parameter; the error names the first offending one.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        check::positive("controller.forward_acceleration", self.forward_acceleration)?;
-        check::positive(
+        // From 0 to full command in 100 s at the slowest, in 10 ms at the fastest.
+        let (slow, fast) = (0.01, 100.0);
+        check::range(
+            "controller.forward_acceleration",
+            self.forward_acceleration,
+            slow,
+            fast,
+        )?;
+        check::range(
             "controller.backward_acceleration",
             self.backward_acceleration,
+            slow,
+            fast,
         )?;
-        check::positive("controller.lateral_acceleration", self.lateral_acceleration)?;
-        check::positive(
+        check::range(
+            "controller.lateral_acceleration",
+            self.lateral_acceleration,
+            slow,
+            fast,
+        )?;
+        check::range(
             "controller.rotational_acceleration",
             self.rotational_acceleration,
+            slow,
+            fast,
         )?;
+        // Up to the norm of (1, 1, 1).
         check::range(
             "controller.command_norm_limit",
             self.command_norm_limit,
-            1e-3,
-            1.8,
+            0.01,
+            1.75,
         )?;
         check::range("controller.stop_threshold", self.stop_threshold, 0.0, 0.5)?;
         check::range("controller.fall_tilt", self.fall_tilt, 0.05, 1.5)?;
+        // Above about 1°: a real IMU never reads exactly upright, so a smaller threshold
+        // would make `Fallen` permanent.
         check::range(
             "controller.fall_recovery_tilt",
             self.fall_recovery_tilt,
-            0.0,
+            0.02,
             1.5,
         )?;
         check::exceeds(
@@ -432,7 +451,11 @@ impl Controller {
             Faults::COMMAND_SANITIZED,
             sanitized && self.walking_requested,
         );
-        self.command = ramp_command(self.command, wanted, &limits, dt);
+        // The per-axis ramp can leave the norm limit between two limited commands (from
+        // (1, 0, 0) toward (0, 1, 0) it passes (0.994, 0.006, 0)…), so the limit applies
+        // again after it: the applied command never exceeds `command_norm_limit`.
+        let ramped = ramp_command(self.command, wanted, &limits, dt);
+        self.command = limit_norm(ramped, limits.command_norm_limit).0;
 
         // Footstep control.
         self.footstep

@@ -131,7 +131,13 @@ impl AttitudeConfig {
             0.0,
             1.0,
         )?;
-        check::positive("estimation.attitude.gyro_rate_limit", self.gyro_rate_limit)?;
+        // rad/s: a gyro's full scale is 4–70 rad/s.
+        check::range(
+            "estimation.attitude.gyro_rate_limit",
+            self.gyro_rate_limit,
+            0.1,
+            100.0,
+        )?;
         check::range(
             "estimation.attitude.accel_norm_min_g",
             self.accel_norm_min_g,
@@ -150,6 +156,14 @@ impl AttitudeConfig {
             "estimation.attitude.accel_norm_min_g",
             self.accel_norm_min_g,
         )?;
+        // 0 disables the detector; otherwise up to 10 min at 100 Hz.
+        if self.stale_tick_limit > 60_000 {
+            return Err(check::invalid(
+                "estimation.attitude.stale_tick_limit",
+                self.stale_tick_limit as f32,
+                "must lie within [0, 60000] ticks",
+            ));
+        }
         Ok(())
     }
 }

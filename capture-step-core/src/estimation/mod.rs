@@ -104,23 +104,18 @@ impl Default for EstimationConfig {
 impl EstimationConfig {
     /// Checks every parameter; the error names the first bad one (`estimation.*`).
     pub fn validate(&self) -> Result<(), ConfigError> {
-        check::positive("estimation.thigh_length", self.thigh_length)?;
-        check::range("estimation.thigh_length", self.thigh_length, 0.0, 2.0)?;
-        check::positive("estimation.shank_length", self.shank_length)?;
-        check::range("estimation.shank_length", self.shank_length, 0.0, 2.0)?;
-        check::positive("estimation.hip_width", self.hip_width)?;
-        check::range("estimation.hip_width", self.hip_width, 0.0, 1.0)?;
+        check::range("estimation.thigh_length", self.thigh_length, 0.01, 2.0)?;
+        check::range("estimation.shank_length", self.shank_length, 0.01, 2.0)?;
+        check::range("estimation.hip_width", self.hip_width, 0.005, 1.0)?;
         check::range(
             "estimation.hip_offset_below_trunk",
             self.hip_offset_below_trunk,
             -1.0,
             1.0,
         )?;
-        check::non_negative("estimation.foot_height", self.foot_height)?;
         check::range("estimation.foot_height", self.foot_height, 0.0, 1.0)?;
         check::range("estimation.com_offset_x", self.com_offset_x, -0.5, 0.5)?;
         check::range("estimation.com_offset_y", self.com_offset_y, -0.5, 0.5)?;
-        check::non_negative("estimation.support_hysteresis", self.support_hysteresis)?;
         check::range(
             "estimation.support_hysteresis",
             self.support_hysteresis,
@@ -128,9 +123,8 @@ impl EstimationConfig {
             0.1,
         )?;
         self.attitude.validate()?;
-        check::positive("estimation.min_dt", self.min_dt)?;
-        check::positive("estimation.max_dt", self.max_dt)?;
-        check::range("estimation.max_dt", self.max_dt, 0.0, 1.0)?;
+        check::range("estimation.min_dt", self.min_dt, 1e-5, 1.0)?;
+        check::range("estimation.max_dt", self.max_dt, 1e-5, 1.0)?;
         check::not_above(
             "estimation.min_dt",
             self.min_dt,
@@ -144,11 +138,10 @@ impl EstimationConfig {
                 "must lie within [2, 8] samples",
             ));
         }
-        check::positive("estimation.joint_angle_limit", self.joint_angle_limit)?;
         check::range(
             "estimation.joint_angle_limit",
             self.joint_angle_limit,
-            0.0,
+            0.1,
             2.0 * math::PI + 0.1,
         )?;
         Ok(())

@@ -151,28 +151,58 @@ impl FootstepConfig {
     /// Checks every parameter and every relation between them; the error names the
     /// first offending parameter and why.
     pub fn validate(&self) -> Result<(), ConfigError> {
+        // C = √(g/h): a CoM height between 2.5 cm and 39 m.
         check::range(
             "footstep.pendulum_constant",
             self.pendulum_constant,
-            0.1,
-            50.0,
+            0.5,
+            20.0,
         )?;
-        check::positive("footstep.lateral_apex_distance", self.lateral_apex_distance)?;
-        check::finite("footstep.min_lateral_exchange", self.min_lateral_exchange)?;
+        check::range(
+            "footstep.lateral_apex_distance",
+            self.lateral_apex_distance,
+            0.005,
+            1.0,
+        )?;
+        check::range(
+            "footstep.min_lateral_exchange",
+            self.min_lateral_exchange,
+            0.005,
+            1.0,
+        )?;
         check::exceeds(
             "footstep.min_lateral_exchange",
             self.min_lateral_exchange,
             "footstep.lateral_apex_distance",
             self.lateral_apex_distance,
         )?;
-        check::finite("footstep.max_lateral_exchange", self.max_lateral_exchange)?;
+        check::range(
+            "footstep.max_lateral_exchange",
+            self.max_lateral_exchange,
+            0.005,
+            1.0,
+        )?;
         check::exceeds(
             "footstep.max_lateral_exchange",
             self.max_lateral_exchange,
             "footstep.min_lateral_exchange",
             self.min_lateral_exchange,
         )?;
-        check::positive("footstep.sagittal_exchange", self.sagittal_exchange)?;
+        // ω − δ divides the lateral amplitude (Eq. 33): 1 mm of it at least.
+        if self.max_lateral_exchange - self.min_lateral_exchange < 1e-3 {
+            return Err(check::invalid(
+                "footstep.max_lateral_exchange",
+                self.max_lateral_exchange,
+                "must exceed footstep.min_lateral_exchange by at least 1 mm (Eq. 33 divides by ω − δ)",
+            ));
+        }
+        // σ divides the sagittal amplitude (Eq. 32).
+        check::range(
+            "footstep.sagittal_exchange",
+            self.sagittal_exchange,
+            0.001,
+            1.0,
+        )?;
         check::range("footstep.control_period", self.control_period, 1e-4, 0.1)?;
         check::range("footstep.latency", self.latency, 0.0, 0.5)?;
         let longest_latency = (timeline::CAPACITY - 4) as f32 * self.control_period;
@@ -184,56 +214,84 @@ impl FootstepConfig {
             ));
         }
         check::range(
-            "footstep.measured_landing_weight",
-            self.measured_landing_weight,
-            0.0,
-            1.0,
-        )?;
-        check::range(
             "footstep.exchange_tolerance",
             self.exchange_tolerance,
             self.control_period,
             1.0,
         )?;
-        check::non_negative("footstep.filter_gain", self.filter_gain)?;
-        check::range("footstep.step_noise_time", self.step_noise_time, 1e-4, 1.0)?;
+        check::range(
+            "footstep.measured_landing_weight",
+            self.measured_landing_weight,
+            0.0,
+            1.0,
+        )?;
+        // k per unit of ‖rx − mx‖ (m, m/s): f_d reaches 1 at 1 cm for k = 100.
+        check::range("footstep.filter_gain", self.filter_gain, 0.0, 100.0)?;
+        check::range("footstep.step_noise_time", self.step_noise_time, 1e-3, 1.0)?;
         check::range("footstep.filter_min_blend", self.filter_min_blend, 0.0, 1.0)?;
+        // A foot of at most 1 m by 1 m.
         let z = &self.zmp_bounds;
-        check::range("footstep.zmp_bounds.x_min", z.x_min, -1.0, 0.0)?;
-        check::range("footstep.zmp_bounds.x_max", z.x_max, 0.0, 1.0)?;
-        check::range("footstep.zmp_bounds.y_min", z.y_min, -1.0, 0.0)?;
-        check::range("footstep.zmp_bounds.y_max", z.y_max, 0.0, 1.0)?;
+        check::range("footstep.zmp_bounds.x_min", z.x_min, -0.5, 0.0)?;
+        check::range("footstep.zmp_bounds.x_max", z.x_max, 0.0, 0.5)?;
+        check::range("footstep.zmp_bounds.y_min", z.y_min, -0.5, 0.0)?;
+        check::range("footstep.zmp_bounds.y_max", z.y_max, 0.0, 0.5)?;
         check::range(
             "footstep.zmp_horizon_floor",
             self.zmp_horizon_floor,
             self.control_period,
             1.0,
         )?;
-        check::positive("footstep.sagittal_com_limit", self.sagittal_com_limit)?;
+        check::range(
+            "footstep.sagittal_com_limit",
+            self.sagittal_com_limit,
+            0.01,
+            1.0,
+        )?;
         check::range(
             "footstep.tipping_guard_margin",
             self.tipping_guard_margin,
             0.0,
-            0.5,
+            0.2,
         )?;
-        check::positive("footstep.max_step_time", self.max_step_time)?;
-        check::range("footstep.max_step_time", self.max_step_time, 0.0, 10.0)?;
-        check::positive("footstep.tipping_step_time", self.tipping_step_time)?;
+        check::range("footstep.max_step_time", self.max_step_time, 0.05, 10.0)?;
+        check::range(
+            "footstep.tipping_step_time",
+            self.tipping_step_time,
+            self.control_period,
+            10.0,
+        )?;
         check::not_above(
             "footstep.tipping_step_time",
             self.tipping_step_time,
             "footstep.max_step_time",
             self.max_step_time,
         )?;
-        check::positive("footstep.max_sagittal_step", self.max_sagittal_step)?;
-        check::positive("footstep.min_step_width", self.min_step_width)?;
-        check::finite("footstep.max_step_width", self.max_step_width)?;
+        check::range(
+            "footstep.max_sagittal_step",
+            self.max_sagittal_step,
+            0.01,
+            2.0,
+        )?;
+        check::range("footstep.min_step_width", self.min_step_width, 0.01, 2.0)?;
+        check::range("footstep.max_step_width", self.max_step_width, 0.01, 2.0)?;
         check::not_above(
             "footstep.min_step_width",
             self.min_step_width,
             "footstep.max_step_width",
             self.max_step_width,
         )?;
+        // The nominal step (walking in place, 2τ_δ) must last at least two control
+        // periods and at most T_max: a shorter one cannot be realised by a sampled loop,
+        // a longer one is never commanded.
+        let shape = self.shape();
+        let in_place = 2.0 * reference::time_from_apex(&shape, shape.min_lateral_exchange);
+        if !(in_place >= 2.0 * self.control_period && in_place <= self.max_step_time) {
+            return Err(check::invalid(
+                "footstep.min_lateral_exchange",
+                self.min_lateral_exchange,
+                "gives a nominal step 2·acosh(δ/α)/C outside [2·control_period, max_step_time]",
+            ));
+        }
         // The nominal gait must fit inside the step limits, or A = V̌ could not be realised.
         if 2.0 * self.sagittal_exchange > self.max_sagittal_step {
             return Err(check::invalid(

@@ -173,21 +173,52 @@ fn check_open_phase(name: &'static str, value: f32) -> Result<f32, ConfigError> 
 impl MotionConfig {
     /// Checks every parameter; the error names the first offending one.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        check::non_negative("motion.support_push_height", self.support_push_height)?;
-        check::non_negative("motion.swing_lift_height", self.swing_lift_height)?;
-        check::non_negative("motion.support_push_gain", self.support_push_gain)?;
-        check::non_negative("motion.swing_lift_gain", self.swing_lift_gain)?;
-        check::non_negative("motion.lateral_swing_gain", self.lateral_swing_gain)?;
-        check::non_negative("motion.lateral_pushout_gain", self.lateral_pushout_gain)?;
-        check::non_negative(
+        // Leg extension η is a fraction of the leg length: heights and gains up to 1/2.
+        check::range(
+            "motion.support_push_height",
+            self.support_push_height,
+            0.0,
+            0.5,
+        )?;
+        check::range("motion.swing_lift_height", self.swing_lift_height, 0.0, 0.5)?;
+        check::range("motion.support_push_gain", self.support_push_gain, 0.0, 0.5)?;
+        check::range("motion.swing_lift_gain", self.swing_lift_gain, 0.0, 0.5)?;
+        // Angles per unit amplitude: at most 1 rad (57°) per unit.
+        check::range(
+            "motion.lateral_swing_gain",
+            self.lateral_swing_gain,
+            0.0,
+            1.0,
+        )?;
+        check::range(
+            "motion.lateral_pushout_gain",
+            self.lateral_pushout_gain,
+            0.0,
+            1.0,
+        )?;
+        check::range(
             "motion.rotational_pushout_gain",
             self.rotational_pushout_gain,
+            0.0,
+            1.0,
         )?;
-        check::non_negative("motion.sagittal_swing_gain", self.sagittal_swing_gain)?;
-        check::non_negative("motion.rotational_swing_gain", self.rotational_swing_gain)?;
-        check::non_negative(
+        check::range(
+            "motion.sagittal_swing_gain",
+            self.sagittal_swing_gain,
+            0.0,
+            1.0,
+        )?;
+        check::range(
+            "motion.rotational_swing_gain",
+            self.rotational_swing_gain,
+            0.0,
+            1.0,
+        )?;
+        check::range(
             "motion.rotational_v_pushout_gain",
             self.rotational_v_pushout_gain,
+            0.0,
+            1.0,
         )?;
         let start = check_open_phase("motion.swing_start_phase", self.swing_start_phase)?;
         let end = check_open_phase("motion.swing_end_phase", self.swing_end_phase)?;
@@ -204,26 +235,36 @@ impl MotionConfig {
                 "must exceed motion.swing_start_phase by at least 0.1 rad",
             ));
         }
-        check::positive("motion.max_step_frequency", self.max_step_frequency)?;
         check::range(
             "motion.max_step_frequency",
             self.max_step_frequency,
-            0.0,
+            0.1,
             10.0,
         )?;
-        check::positive("motion.nominal_step_frequency", self.nominal_step_frequency)?;
+        check::range(
+            "motion.nominal_step_frequency",
+            self.nominal_step_frequency,
+            0.1,
+            10.0,
+        )?;
         check::not_above(
             "motion.nominal_step_frequency",
             self.nominal_step_frequency,
             "motion.max_step_frequency",
             self.max_step_frequency,
         )?;
-        check::non_negative("motion.arm_swing_gain", self.arm_swing_gain)?;
-        check::positive("motion.max_amplitude", self.max_amplitude)?;
-        check::positive("motion.amplitude_rate_limit", self.amplitude_rate_limit)?;
-        check::positive("motion.gait_blend_rate", self.gait_blend_rate)?;
-        check::positive("motion.max_tick_period", self.max_tick_period)?;
-        check::range("motion.max_tick_period", self.max_tick_period, 0.0, 1.0)?;
+        check::range("motion.arm_swing_gain", self.arm_swing_gain, 0.0, 1.0)?;
+        check::range("motion.max_amplitude", self.max_amplitude, 0.1, 10.0)?;
+        // A changes by 1 in at most 10 s, at least 1 ms.
+        check::range(
+            "motion.amplitude_rate_limit",
+            self.amplitude_rate_limit,
+            0.1,
+            1000.0,
+        )?;
+        // The halt ↔ gait blend takes between 10 ms and 20 s.
+        check::range("motion.gait_blend_rate", self.gait_blend_rate, 0.05, 100.0)?;
+        check::range("motion.max_tick_period", self.max_tick_period, 1e-3, 1.0)?;
         check::range("motion.head_yaw", self.head_yaw, -PI, PI)?;
         check::range("motion.head_pitch", self.head_pitch, -PI, PI)?;
 
@@ -334,8 +375,9 @@ impl MotionConfig {
             .zip(self.joint_limits.min.0.iter())
             .zip(self.joint_limits.max.0.iter().zip(halt.0.iter()))
         {
-            check::finite(min_name, *lo)?;
-            check::finite(max_name, *hi)?;
+            // A joint turns at most a full turn either way.
+            check::range(min_name, *lo, -2.0 * PI, 2.0 * PI)?;
+            check::range(max_name, *hi, -2.0 * PI, 2.0 * PI)?;
             check::exceeds(max_name, *hi, min_name, *lo)?;
             if !(*q >= *lo && *q <= *hi) {
                 return Err(check::invalid(
