@@ -65,7 +65,7 @@ impl Config {
             return Err(check::invalid(
                 "motion.max_step_frequency",
                 self.motion.max_step_frequency,
-                "must allow the nominal step: at least 1/(2·τ_δ) of the footstep reference trajectory",
+                "must allow the nominal step: at least 1/(2·τ_δ), τ_δ = acosh(footstep.min_lateral_exchange / footstep.lateral_apex_distance) / footstep.pendulum_constant",
             ));
         }
         Ok(())

@@ -43,6 +43,7 @@ use crate::motion::{MotionGenerator, MotionInput};
 /// What the robot reports each control cycle.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Sensors {
     /// Measured joint angles q̂, rad, in the conventions of [`crate::joints`].
     pub joint_angles: JointArray<f32>,
@@ -242,6 +243,7 @@ impl ControllerConfig {
 /// Everything needed to plot the paper's Figs. 5, 12 and 14 for one tick. `Copy`, small.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Telemetry {
     /// Controller time: the sum of the usable `dt`s, s (accumulated in whole
     /// microseconds, so it does not stall; the `f32` shown here resolves 1 ms up to

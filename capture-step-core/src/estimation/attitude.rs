@@ -40,6 +40,7 @@ pub const STANDARD_GRAVITY: f32 = 9.806_65;
 /// One tick's IMU data.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum ImuReading {
     /// Roll and pitch reported by the IMU, rad (convention in the module docs).
     Attitude {

@@ -210,7 +210,7 @@ impl FootstepConfig {
             return Err(check::invalid(
                 "footstep.latency",
                 self.latency,
-                "must not exceed 28 control periods (the commanded past footstep control keeps)",
+                "must not exceed 28·footstep.control_period (the commanded past footstep control keeps)",
             ));
         }
         check::range(
@@ -289,7 +289,7 @@ impl FootstepConfig {
             return Err(check::invalid(
                 "footstep.min_lateral_exchange",
                 self.min_lateral_exchange,
-                "gives a nominal step 2·acosh(δ/α)/C outside [2·control_period, max_step_time]",
+                "with footstep.lateral_apex_distance and footstep.pendulum_constant gives a nominal step 2·acosh(δ/α)/C outside [2·footstep.control_period, footstep.max_step_time]",
             ));
         }
         // The nominal gait must fit inside the step limits, or A = V̌ could not be realised.
@@ -297,21 +297,21 @@ impl FootstepConfig {
             return Err(check::invalid(
                 "footstep.max_sagittal_step",
                 self.max_sagittal_step,
-                "must be at least 2·sagittal_exchange (the nominal full step)",
+                "must be at least 2·footstep.sagittal_exchange (the nominal full step)",
             ));
         }
         if 2.0 * self.min_lateral_exchange < self.min_step_width {
             return Err(check::invalid(
                 "footstep.min_step_width",
                 self.min_step_width,
-                "must not exceed 2·min_lateral_exchange (the nominal step width)",
+                "must not exceed 2·footstep.min_lateral_exchange (the nominal step width)",
             ));
         }
         if 2.0 * self.max_lateral_exchange > self.max_step_width {
             return Err(check::invalid(
                 "footstep.max_step_width",
                 self.max_step_width,
-                "must be at least 2·max_lateral_exchange (the widest nominal step)",
+                "must be at least 2·footstep.max_lateral_exchange (the widest nominal step)",
             ));
         }
         Ok(())

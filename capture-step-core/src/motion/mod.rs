@@ -336,37 +336,62 @@ impl MotionConfig {
 
         // The halt pose must lie within the soft limits (else standing is already clipped).
         let h = &self.halt_pose;
-        let within = |name: &'static str, v: f32, i: &Interval| {
-            check::range(name, v, i.min, i.max).map(|_| ())
+        let within = |name: &'static str, v: f32, i: &Interval, why: &'static str| {
+            check::finite(name, v)?;
+            if v >= i.min && v <= i.max {
+                Ok(())
+            } else {
+                Err(check::invalid(name, v, why))
+            }
         };
         within(
             "motion.halt_pose.leg_extension",
             h.leg_extension,
             &s.leg_extension,
+            "must lie within motion.soft_limits.leg_extension (min and max)",
         )?;
         within(
             "motion.halt_pose.leg_roll_outward",
             h.leg_roll_outward,
             &s.leg_roll_outward,
+            "must lie within motion.soft_limits.leg_roll_outward (min and max)",
         )?;
-        within("motion.halt_pose.leg_pitch", h.leg_pitch, &s.leg_pitch)?;
+        within(
+            "motion.halt_pose.leg_pitch",
+            h.leg_pitch,
+            &s.leg_pitch,
+            "must lie within motion.soft_limits.leg_pitch (min and max)",
+        )?;
         within(
             "motion.halt_pose.foot_roll_outward",
             h.foot_roll_outward,
             &s.foot_roll_outward,
+            "must lie within motion.soft_limits.foot_roll_outward (min and max)",
         )?;
-        within("motion.halt_pose.foot_pitch", h.foot_pitch, &s.foot_pitch)?;
+        within(
+            "motion.halt_pose.foot_pitch",
+            h.foot_pitch,
+            &s.foot_pitch,
+            "must lie within motion.soft_limits.foot_pitch (min and max)",
+        )?;
         within(
             "motion.halt_pose.arm_extension",
             h.arm_extension,
             &s.arm_extension,
+            "must lie within motion.soft_limits.arm_extension (min and max)",
         )?;
         within(
             "motion.halt_pose.arm_roll_outward",
             h.arm_roll_outward,
             &s.arm_roll_outward,
+            "must lie within motion.soft_limits.arm_roll_outward (min and max)",
         )?;
-        within("motion.halt_pose.arm_pitch", h.arm_pitch, &s.arm_pitch)?;
+        within(
+            "motion.halt_pose.arm_pitch",
+            h.arm_pitch,
+            &s.arm_pitch,
+            "must lie within motion.soft_limits.arm_pitch (min and max)",
+        )?;
 
         // Hard limits: finite, ordered, and containing the halt pose and head angles.
         let halt = unlimited_joint_targets(self, 0.0, &SwingAmplitude::ZERO, 0.0);
@@ -379,11 +404,18 @@ impl MotionConfig {
             check::range(min_name, *lo, -2.0 * PI, 2.0 * PI)?;
             check::range(max_name, *hi, -2.0 * PI, 2.0 * PI)?;
             check::exceeds(max_name, *hi, min_name, *lo)?;
-            if !(*q >= *lo && *q <= *hi) {
+            if !(*q >= *lo) {
                 return Err(check::invalid(
                     min_name,
                     *lo,
-                    "the halt pose lies outside this joint's limits",
+                    "lies above this joint's angle in the halt pose",
+                ));
+            }
+            if !(*q <= *hi) {
+                return Err(check::invalid(
+                    max_name,
+                    *hi,
+                    "lies below this joint's angle in the halt pose",
                 ));
             }
         }
