@@ -124,8 +124,11 @@ impl CaptureStepWalker {
 
     /// One tick.
     pub fn tick(&mut self, m: &Measurement) -> WorldCommand {
-        let out = self.controller
-            .update(&input(self.command, m, self.controller.config().control_period));
+        let out = self.controller.update(&input(
+            self.command,
+            m,
+            self.controller.config().control_period,
+        ));
         let cfg = self.controller.config();
         // The footstep the amplitude realises, on the support foot footstep control
         // commanded for (the world's, not the delayed measurement's).
@@ -179,8 +182,11 @@ impl OpenLoopWalker {
     /// foot: the stiff ankle is part of the world's physics and reacts without the
     /// sensor's latency or noise.
     pub fn tick(&mut self, m: &Measurement, ankle: &ComState) -> WorldCommand {
-        let out = self.controller
-            .update(&input(self.command, m, self.controller.config().control_period));
+        let out = self.controller.update(&input(
+            self.command,
+            m,
+            self.controller.config().control_period,
+        ));
         let c = self.controller.config().pendulum_constant;
         // Where the nominal orbit is now: the exchange state s, Ť back in time.
         let nominal_now = lipm::predict(c, &out.nominal, &Zmp::default(), -out.nominal_step_time);
