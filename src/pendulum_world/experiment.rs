@@ -1,12 +1,22 @@
 //! The push-recovery experiment: for each direction, the largest push Δċ survived at
 //! ≥ 95 % of random push phases, for the open-loop gait, the capture-step controller,
 //! and the capturability bound of the same pendulum.
+//!
+//! Optionally ([`Experiment::per_phase`]) also per push phase: the largest push the
+//! capture-step walker survives at that phase divided by the capturability bound at that
+//! phase (the state at the push), summarised by its median and 5th percentile.
+//!
+//! The conditions — sensor delay and noise, the controller's latency parameter, the
+//! walking command and how the ZMP is realised — are fields of [`Experiment`] and are
+//! carried into the [`Report`] and its JSON line ([`Conditions`]).
 
 use super::capturability::CaptureRegions;
-use super::walkers::{self, CaptureStepWalker, Measurement, OpenLoopWalker, Sensor, Walker};
+use super::walkers::{
+    self, CaptureStepWalker, Measurement, OpenLoopWalker, Sensor, Walker, ZmpRealisation,
+};
 use super::{PendulumWorld, Push, TickReport, WorldLimits};
 use capture_step_core::ConfigError;
-use capture_step_core::footstep::{Command, FootstepConfig, reference};
+use capture_step_core::footstep::{Command, FootstepConfig, SagittalStepStrategy, reference};
 use capture_step_core::joints::Side;
 
 /// A push direction.
@@ -84,13 +94,35 @@ impl Simulation {
         sensor: Sensor,
         ankle_gain: f32,
     ) -> Result<Self, ConfigError> {
+        Self::with_zmp(
+            kind,
+            config,
+            limits,
+            command,
+            sensor,
+            ankle_gain,
+            ZmpRealisation::Exact,
+        )
+    }
+
+    /// [`Simulation::new`] with the capture-step walker's ZMP realised as `zmp` says
+    /// (the open-loop walker always uses its ankle law with `ankle_gain`).
+    pub fn with_zmp(
+        kind: WalkerKind,
+        config: &FootstepConfig,
+        limits: WorldLimits,
+        command: Command,
+        sensor: Sensor,
+        ankle_gain: f32,
+        zmp: ZmpRealisation,
+    ) -> Result<Self, ConfigError> {
         let walker = match kind {
             WalkerKind::OpenLoop => {
                 Walker::OpenLoop(OpenLoopWalker::new(config, command, ankle_gain)?)
             }
-            WalkerKind::CaptureStep => {
-                Walker::CaptureStep(CaptureStepWalker::new(config, command)?)
-            }
+            WalkerKind::CaptureStep => Walker::CaptureStep(CaptureStepWalker::with_zmp(
+                config, command, zmp, ankle_gain,
+            )?),
         };
         let start = walkers::nominal_step_start(config, &command.sanitized(), Side::Right);
         Ok(Simulation {
@@ -159,8 +191,14 @@ pub struct Experiment {
     pub required_fraction: f64,
     /// The sensor.
     pub sensor: Sensor,
-    /// The open-loop walker's ankle gain.
+    /// The open-loop walker's ankle gain (also the capture-step walker's under
+    /// [`ZmpRealisation::Ankle`]).
     pub ankle_gain: f32,
+    /// How the world realises the capture-step controller's ZMP.
+    pub zmp: ZmpRealisation,
+    /// Also compute the per-phase ratios (capture steps / bound at each phase) in
+    /// [`run`](Self::run): roughly doubles the run time.
+    pub per_phase: bool,
 }
 
 impl Experiment {
@@ -180,6 +218,27 @@ impl Experiment {
             required_fraction: 0.95,
             sensor: Sensor::perfect(),
             ankle_gain: OpenLoopWalker::DEFAULT_ANKLE_GAIN,
+            zmp: ZmpRealisation::Exact,
+            per_phase: false,
+        }
+    }
+
+    /// The conditions the experiment runs under (for the report).
+    pub fn conditions(&self) -> Conditions {
+        let dt = self.config.control_period as f64;
+        let cmd = self.command.sanitized();
+        let noise = self.sensor.noise_std();
+        Conditions {
+            latency: self.sensor.latency_ticks as f64 * dt,
+            controller_latency: self.config.latency as f64,
+            noise,
+            command: [cmd.x as f64, cmd.y as f64, cmd.yaw as f64],
+            zmp: self.zmp,
+            foot: [self.limits.foot_half_length, self.limits.foot_half_width],
+            phases: self.phases,
+            seed: self.seed,
+            deadbeat: self.config.sagittal_step == SagittalStepStrategy::NextStepDeadbeat,
+            tipping_guard: self.config.lateral_tipping_guard,
         }
     }
 
@@ -200,13 +259,14 @@ impl Experiment {
 
     /// One snapshot per tick over the push window, after settling.
     pub fn snapshots(&self, kind: WalkerKind) -> Result<Vec<Simulation>, ConfigError> {
-        let mut sim = Simulation::new(
+        let mut sim = Simulation::with_zmp(
             kind,
             &self.config,
             self.limits,
             self.command,
             self.sensor.clone(),
             self.ankle_gain,
+            self.zmp,
         )?;
         let dt = sim.dt;
         let settle_ticks = (self.settle_time / dt).round() as usize;
@@ -442,43 +502,112 @@ impl Experiment {
         Ok((value / self.grid_step + 1e-9).floor() * self.grid_step)
     }
 
+    /// Per phase, the capture-step walker's limit at that phase: the largest grid push
+    /// such that it and every smaller grid push are survived (the first failing grid
+    /// push minus one grid step; 0 if the smallest fails). Same phases, snapshots and
+    /// fall criterion as [`largest_survived`](Self::largest_survived).
+    pub fn capture_step_push_per_phase(
+        &self,
+        direction: Direction,
+    ) -> Result<Vec<f64>, ConfigError> {
+        let snapshots = self.snapshots(WalkerKind::CaptureStep)?;
+        let max_k = (self.max_push / self.grid_step + 1e-9).floor() as usize;
+        Ok(self
+            .push_phases()
+            .into_iter()
+            .map(|phase| {
+                let mut k = 0;
+                while k < max_k
+                    && self.survives(
+                        &snapshots,
+                        phase,
+                        direction,
+                        (k + 1) as f64 * self.grid_step,
+                    )
+                {
+                    k += 1;
+                }
+                k as f64 * self.grid_step
+            })
+            .collect())
+    }
+
+    /// The per-phase records of one direction: the phase, where in its step it falls,
+    /// the capture-step limit and the capturability bound at it.
+    pub fn phase_records(&self, direction: Direction) -> Result<Vec<PhaseRecord>, ConfigError> {
+        let snapshots = self.snapshots(WalkerKind::CaptureStep)?;
+        let bounds = self.capturable_push_per_phase(direction)?;
+        let limits = self.capture_step_push_per_phase(direction)?;
+        let dt = snapshots.first().map_or(0.01, |s| s.dt);
+        Ok(self
+            .push_phases()
+            .into_iter()
+            .zip(bounds.into_iter().zip(limits))
+            .map(|(phase, (bound, capture_step))| {
+                let index = ((phase / dt).floor() as usize).min(snapshots.len() - 1);
+                let w = &snapshots[index].world;
+                PhaseRecord {
+                    phase,
+                    time_in_step: w.time_in_step + (phase - index as f64 * dt).clamp(0.0, dt),
+                    support: w.support,
+                    capture_step,
+                    bound,
+                }
+            })
+            .collect())
+    }
+
     /// Runs everything, in parallel over the directions and walkers.
     pub fn run(&self) -> Result<Report, ConfigError> {
-        let results: Vec<Result<(Direction, DirectionResult), ConfigError>> =
-            std::thread::scope(|s| {
-                let handles: Vec<_> = Direction::ALL
-                    .iter()
-                    .map(|&d| {
-                        s.spawn(
-                            move || -> Result<(Direction, DirectionResult), ConfigError> {
-                                Ok((
-                                    d,
-                                    DirectionResult {
-                                        open_loop: self
-                                            .largest_survived(WalkerKind::OpenLoop, d)?,
-                                        capture_step: self
-                                            .largest_survived(WalkerKind::CaptureStep, d)?,
-                                        capturability_limit: self.capturability_limit(d)?,
-                                    },
-                                ))
+        Ok(self.run_detailed()?.0)
+    }
+
+    /// [`run`](Self::run), also returning the per-phase records of every direction
+    /// (empty unless [`per_phase`](Self::per_phase) is set).
+    pub fn run_detailed(&self) -> Result<(Report, PhaseDetails), ConfigError> {
+        type DirectionOutcome = (Direction, DirectionResult, Vec<PhaseRecord>);
+        let results: Vec<Result<DirectionOutcome, ConfigError>> = std::thread::scope(|s| {
+            let handles: Vec<_> = Direction::ALL
+                .iter()
+                .map(|&d| {
+                    s.spawn(move || -> Result<DirectionOutcome, ConfigError> {
+                        let records = if self.per_phase {
+                            self.phase_records(d)?
+                        } else {
+                            Vec::new()
+                        };
+                        Ok((
+                            d,
+                            DirectionResult {
+                                open_loop: self.largest_survived(WalkerKind::OpenLoop, d)?,
+                                capture_step: self.largest_survived(WalkerKind::CaptureStep, d)?,
+                                capturability_limit: self.capturability_limit(d)?,
+                                phase_ratio: PhaseRatioStats::of(&records),
                             },
-                        )
+                            records,
+                        ))
                     })
-                    .collect();
-                handles
-                    .into_iter()
-                    .map(|h| {
-                        h.join()
-                            .unwrap_or_else(|_| panic!("experiment thread panicked"))
-                    })
-                    .collect()
-            });
-        let mut report = Report::default();
+                })
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| {
+                    h.join()
+                        .unwrap_or_else(|_| panic!("experiment thread panicked"))
+                })
+                .collect()
+        });
+        let mut report = Report {
+            conditions: self.conditions(),
+            ..Report::default()
+        };
+        let mut details = Vec::with_capacity(results.len());
         for r in results {
-            let (d, v) = r?;
+            let (d, v, records) = r?;
             report.set(d, v);
+            details.push((d, records));
         }
-        Ok(report)
+        Ok((report, details))
     }
 }
 
@@ -497,7 +626,69 @@ pub struct TraceSample {
     pub fallen: bool,
 }
 
-/// The three figures of one direction, m/s.
+/// The per-phase records of every direction, in [`Direction::ALL`] order.
+pub type PhaseDetails = Vec<(Direction, Vec<PhaseRecord>)>;
+
+/// One push phase of the per-phase report.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PhaseRecord {
+    /// Time into the push window, s.
+    pub phase: f64,
+    /// Time since the last support exchange at the push, s.
+    pub time_in_step: f64,
+    /// The support foot at the push.
+    pub support: Side,
+    /// The capture-step walker's limit at this phase
+    /// ([`Experiment::capture_step_push_per_phase`]), m/s.
+    pub capture_step: f64,
+    /// The capturability bound at this phase
+    /// ([`Experiment::capturable_push_per_phase`]), m/s.
+    pub bound: f64,
+}
+
+impl PhaseRecord {
+    /// capture_step / bound, or `None` if the bound is not positive (the unpushed
+    /// state already outside the capture region).
+    pub fn ratio(&self) -> Option<f64> {
+        (self.bound > 0.0).then(|| self.capture_step / self.bound)
+    }
+}
+
+/// Median and 5th percentile of the per-phase ratios capture_step / bound.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PhaseRatioStats {
+    /// The median (mean of the two middle values for an even count).
+    pub median: f64,
+    /// The 5th percentile, nearest rank: the ⌈0.05·n⌉-th smallest ratio.
+    pub p5: f64,
+    /// The number of phases with a positive bound (the ratios summarised).
+    pub phases: usize,
+}
+
+impl PhaseRatioStats {
+    /// The statistics of `records`' ratios; `None` if none has a positive bound.
+    pub fn of(records: &[PhaseRecord]) -> Option<Self> {
+        let mut ratios: Vec<f64> = records.iter().filter_map(PhaseRecord::ratio).collect();
+        if ratios.is_empty() {
+            return None;
+        }
+        ratios.sort_by(f64::total_cmp);
+        let n = ratios.len();
+        let median = if n % 2 == 1 {
+            ratios[n / 2]
+        } else {
+            0.5 * (ratios[n / 2 - 1] + ratios[n / 2])
+        };
+        let rank = ((0.05 * n as f64).ceil() as usize).max(1);
+        Some(PhaseRatioStats {
+            median,
+            p5: ratios[rank - 1],
+            phases: n,
+        })
+    }
+}
+
+/// The three figures of one direction, m/s, and optionally the per-phase ratios.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct DirectionResult {
     /// Largest push the open-loop gait survives at ≥ 95 % of phases.
@@ -506,6 +697,79 @@ pub struct DirectionResult {
     pub capture_step: f64,
     /// The capturability bound.
     pub capturability_limit: f64,
+    /// The per-phase ratios capture_step / bound, if computed
+    /// ([`Experiment::per_phase`]).
+    pub phase_ratio: Option<PhaseRatioStats>,
+}
+
+/// The conditions an experiment ran under.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Conditions {
+    /// Delay of the CoM state the controller sees, s (whole control periods).
+    pub latency: f64,
+    /// The controller's `latency` parameter, s.
+    pub controller_latency: f64,
+    /// Standard deviations of the measured CoM position (m) and velocity (m/s).
+    pub noise: [f64; 2],
+    /// The walking command V̌ (x, y, yaw), after sanitising.
+    pub command: [f64; 3],
+    /// How the world realises the capture-step controller's ZMP.
+    pub zmp: ZmpRealisation,
+    /// The world's foot: half-length and half-width, m.
+    pub foot: [f64; 2],
+    /// Number of push phases.
+    pub phases: usize,
+    /// Seed of the push phases.
+    pub seed: u64,
+    /// The sagittal deadbeat extension is on.
+    pub deadbeat: bool,
+    /// The lateral tipping guard is on.
+    pub tipping_guard: bool,
+}
+
+/// A JSON number: up to six decimals, trailing zeros trimmed (one kept); `null` if not
+/// finite.
+fn json_number(x: f64) -> String {
+    if !x.is_finite() {
+        return "null".to_string();
+    }
+    let s = format!("{x:.6}");
+    let trimmed = s.trim_end_matches('0');
+    let out = if trimmed.ends_with('.') {
+        format!("{trimmed}0")
+    } else {
+        trimmed.to_string()
+    };
+    if out == "-0.0" {
+        "0.0".to_string()
+    } else {
+        out
+    }
+}
+
+impl Conditions {
+    /// The JSON object of the report's `"conditions"`.
+    pub fn to_json(&self) -> String {
+        let list = |v: &[f64]| {
+            v.iter()
+                .map(|&x| json_number(x))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        format!(
+            "{{\"latency\": {}, \"controller_latency\": {}, \"noise\": [{}], \"command\": [{}], \"zmp\": \"{}\", \"foot\": [{}], \"phases\": {}, \"seed\": {}, \"deadbeat\": {}, \"tipping_guard\": {}}}",
+            json_number(self.latency),
+            json_number(self.controller_latency),
+            list(&self.noise),
+            list(&self.command),
+            self.zmp.name(),
+            list(&self.foot),
+            self.phases,
+            self.seed,
+            self.deadbeat,
+            self.tipping_guard
+        )
+    }
 }
 
 /// The report of the whole experiment.
@@ -519,6 +783,8 @@ pub struct Report {
     pub left: DirectionResult,
     /// Pushes to the right.
     pub right: DirectionResult,
+    /// The conditions of the run.
+    pub conditions: Conditions,
 }
 
 impl Report {
@@ -541,21 +807,31 @@ impl Report {
         }
     }
 
-    /// The one-line JSON object of the README.
+    /// The one-line JSON object of the README: per direction the three figures (and
+    /// the per-phase ratios' median and 5th percentile if computed), then the
+    /// conditions.
     pub fn to_json(&self) -> String {
-        let parts: Vec<String> = Direction::ALL
+        let mut parts: Vec<String> = Direction::ALL
             .iter()
             .map(|&d| {
                 let r = self.get(d);
+                let phase_ratio = r.phase_ratio.map_or(String::new(), |p| {
+                    format!(
+                        ", \"phase_ratio\": {{\"median\": {:.3}, \"p5\": {:.3}, \"phases\": {}}}",
+                        p.median, p.p5, p.phases
+                    )
+                });
                 format!(
-                    "\"{}\": {{\"open_loop\": {:.2}, \"capture_step\": {:.2}, \"capturability_limit\": {:.2}}}",
+                    "\"{}\": {{\"open_loop\": {:.2}, \"capture_step\": {:.2}, \"capturability_limit\": {:.2}{}}}",
                     d.name(),
                     r.open_loop,
                     r.capture_step,
-                    r.capturability_limit
+                    r.capturability_limit,
+                    phase_ratio
                 )
             })
             .collect();
+        parts.push(format!("\"conditions\": {}", self.conditions.to_json()));
         format!("{{{}}}", parts.join(", "))
     }
 }

@@ -1,6 +1,6 @@
 //! SVG plots of the push experiment (plotters, SVG backend: no system fonts needed).
 
-use super::experiment::{Direction, Experiment, Report, TraceSample, WalkerKind};
+use super::experiment::{Conditions, Direction, Experiment, Report, TraceSample, WalkerKind};
 use capture_step_core::footstep::SagittalStepStrategy;
 use plotters::prelude::*;
 use std::path::Path;
@@ -15,6 +15,26 @@ pub struct SurvivalCurves {
     /// The fraction of phases still capturable after the push: the bound for any
     /// controller.
     pub capturable: Vec<(f64, f64)>,
+}
+
+/// "walking in place" or "walking at V = (x, y, yaw)", with the sensor conditions if
+/// any.
+fn walking(c: &Conditions) -> String {
+    let mut s = if c.command.iter().all(|&v| v == 0.0) {
+        "walking in place".to_string()
+    } else {
+        format!(
+            "walking at V = ({}, {}, {})",
+            c.command[0], c.command[1], c.command[2]
+        )
+    };
+    if c.latency > 0.0 || c.noise.iter().any(|&n| n > 0.0) {
+        s.push_str(&format!(
+            ", delay {:.2} s, noise σ {}/{}",
+            c.latency, c.noise[0], c.noise[1]
+        ));
+    }
+    s
 }
 
 type PlotResult = Result<(), Box<dyn std::error::Error>>;
@@ -36,7 +56,11 @@ pub fn survival(
     let root = SVGBackend::new(path, (1100, 800)).into_drawing_area();
     root.fill(&WHITE)?;
     let root = root.titled(
-        "Pendulum world: pushes survived (200 random phases, walking in place)",
+        &format!(
+            "Pendulum world: pushes survived ({} random phases, {})",
+            report.conditions.phases,
+            walking(&report.conditions)
+        ),
         ("sans-serif", 22),
     )?;
     let panels = root.split_evenly((2, 2));
@@ -275,8 +299,9 @@ pub fn write_all(e: &Experiment, report: &Report, dir: &Path) -> PlotResult {
             4.0,
         )?;
         let title = format!(
-            "A {magnitude:.2} m/s push {} while walking in place (x marks a fall)",
-            direction.name()
+            "A {magnitude:.2} m/s push {} while {} (x marks a fall)",
+            direction.name(),
+            walking(&report.conditions)
         );
         recovery(
             &dir.join(file),

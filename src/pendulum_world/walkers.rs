@@ -2,7 +2,8 @@
 //!
 //! - [`CaptureStepWalker`]: the crate's footstep controller (Algorithm 6.1). Its
 //!   amplitude A is realised as a footstep by the inverse of Eqs. (32)–(33) — exactly
-//!   what a motion generator does with A — and its ZMP offset Z is applied.
+//!   what a motion generator does with A — and its ZMP offset Z is applied (or, by
+//!   [`ZmpRealisation`], replaced by the stiff-ankle law below, or not realised at all).
 //! - [`OpenLoopWalker`]: the same world stepping with nominal, unmodified steps
 //!   (A = V̌, T = Ť), plus the passive stability of a stiff ankle and a finite foot:
 //!   the ZMP is pushed against the deviation of the capture point from the nominal
@@ -27,15 +28,34 @@ pub struct Measurement {
     pub support: Side,
 }
 
-/// A sensor with optional latency (whole ticks) and deterministic uniform noise.
+/// The distribution of the sensor's noise.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum NoiseDistribution {
+    /// Uniform in [−a, a]: [`Sensor::position_noise`] and [`Sensor::velocity_noise`]
+    /// are the half-ranges a (standard deviation a/√3).
+    #[default]
+    Uniform,
+    /// Normal with zero mean: [`Sensor::position_noise`] and
+    /// [`Sensor::velocity_noise`] are the standard deviations.
+    Gaussian,
+}
+
+/// A sensor with optional latency (whole ticks) and deterministic, seeded noise.
+///
+/// Noise is drawn independently for x, y, ẋ and ẏ every tick, then the noisy
+/// measurement joins the delay line: what the controller sees is the noisy state of
+/// `latency_ticks` ticks ago — its CoM state *and* its support foot, so a support
+/// exchange is seen that much late too.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Sensor {
     /// Delay in ticks (0 = the current state).
     pub latency_ticks: usize,
-    /// Half-range of the uniform position noise, m.
+    /// Position noise, m: half-range (uniform) or standard deviation (Gaussian).
     pub position_noise: f32,
-    /// Half-range of the uniform velocity noise, m/s.
+    /// Velocity noise, m/s: half-range (uniform) or standard deviation (Gaussian).
     pub velocity_noise: f32,
+    /// How the noise is distributed.
+    pub distribution: NoiseDistribution,
     rng: u64,
     queue: std::collections::VecDeque<Measurement>,
 }
@@ -46,34 +66,75 @@ impl Sensor {
         Sensor::new(0, 0.0, 0.0, 1)
     }
 
-    /// A sensor with `latency_ticks` of delay and the given noise, seeded.
+    /// A sensor with `latency_ticks` of delay and uniform noise of the given
+    /// half-ranges, seeded.
     pub fn new(latency_ticks: usize, position_noise: f32, velocity_noise: f32, seed: u64) -> Self {
         Sensor {
             latency_ticks,
             position_noise,
             velocity_noise,
+            distribution: NoiseDistribution::Uniform,
             rng: seed | 1,
             queue: Default::default(),
         }
     }
 
-    fn uniform(&mut self) -> f32 {
+    /// A sensor with `latency_ticks` of delay and zero-mean Gaussian noise of standard
+    /// deviations `position_std` (m) and `velocity_std` (m/s), seeded.
+    pub fn gaussian(latency_ticks: usize, position_std: f32, velocity_std: f32, seed: u64) -> Self {
+        Sensor {
+            distribution: NoiseDistribution::Gaussian,
+            ..Sensor::new(latency_ticks, position_std, velocity_std, seed)
+        }
+    }
+
+    /// The standard deviations of the position (m) and velocity (m/s) noise.
+    pub fn noise_std(&self) -> [f64; 2] {
+        let scale = match self.distribution {
+            NoiseDistribution::Uniform => 1.0 / libm::sqrt(3.0),
+            NoiseDistribution::Gaussian => 1.0,
+        };
+        [
+            self.position_noise as f64 * scale,
+            self.velocity_noise as f64 * scale,
+        ]
+    }
+
+    fn next_bits(&mut self) -> u64 {
         // xorshift64*: deterministic, good enough for sensor noise.
         self.rng ^= self.rng >> 12;
         self.rng ^= self.rng << 25;
         self.rng ^= self.rng >> 27;
-        let bits = self.rng.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 40;
+        self.rng.wrapping_mul(0x2545_f491_4f6c_dd1d)
+    }
+
+    fn uniform(&mut self) -> f32 {
+        let bits = self.next_bits() >> 40;
         (bits as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
+    }
+
+    /// A standard normal sample (Box–Muller on two uniforms in (0, 1]).
+    fn standard_normal(&mut self) -> f32 {
+        let u1 = ((self.next_bits() >> 11) as f64 + 1.0) / (1u64 << 53) as f64;
+        let u2 = (self.next_bits() >> 11) as f64 / (1u64 << 53) as f64;
+        (libm::sqrt(-2.0 * libm::log(u1)) * libm::cos(2.0 * core::f64::consts::PI * u2)) as f32
+    }
+
+    fn sample(&mut self) -> f32 {
+        match self.distribution {
+            NoiseDistribution::Uniform => self.uniform(),
+            NoiseDistribution::Gaussian => self.standard_normal(),
+        }
     }
 
     /// Takes the true measurement now and returns the one the controller sees.
     pub fn observe(&mut self, truth: Measurement) -> Measurement {
         let mut m = truth;
         if self.position_noise > 0.0 || self.velocity_noise > 0.0 {
-            m.com.x += self.position_noise * self.uniform();
-            m.com.y += self.position_noise * self.uniform();
-            m.com.vx += self.velocity_noise * self.uniform();
-            m.com.vy += self.velocity_noise * self.uniform();
+            m.com.x += self.position_noise * self.sample();
+            m.com.y += self.position_noise * self.sample();
+            m.com.vx += self.velocity_noise * self.sample();
+            m.com.vy += self.velocity_noise * self.sample();
         }
         self.queue.push_back(m);
         while self.queue.len() > self.latency_ticks + 1 {
@@ -83,6 +144,40 @@ impl Sensor {
     }
 }
 
+/// How the world realises the capture-step controller's ZMP offset Z.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ZmpRealisation {
+    /// Exactly as commanded (clipped to the foot by the world).
+    #[default]
+    Exact,
+    /// Not the controller's Z but the open-loop walker's stiff-ankle law
+    /// `gain·((c − c_nom) + (ċ − ċ_nom)/C)` on the measured state and the controller's
+    /// nominal orbit (a robot whose ankle is position-controlled and ignores Z).
+    Ankle,
+    /// Not at all: the ZMP stays at the centre of the support foot.
+    Centre,
+}
+
+impl ZmpRealisation {
+    /// The name used by the example's `--zmp` flag and the JSON report.
+    pub fn name(self) -> &'static str {
+        match self {
+            ZmpRealisation::Exact => "exact",
+            ZmpRealisation::Ankle => "ankle",
+            ZmpRealisation::Centre => "centre",
+        }
+    }
+}
+
+/// The stiff-ankle ZMP law: `gain` times the deviation of the measured capture point
+/// from the nominal orbit of `out` (the nominal exchange state, Ť back in time).
+fn ankle_zmp(c: f32, gain: f32, com: &ComState, out: &FootstepOutput) -> [f64; 2] {
+    let nominal_now = lipm::predict(c, &out.nominal, &Zmp::default(), -out.nominal_step_time);
+    let ex = (com.x - nominal_now.x) + (com.vx - nominal_now.vx) / c;
+    let ey = (com.y - nominal_now.y) + (com.vy - nominal_now.vy) / c;
+    [(gain * ex) as f64, (gain * ey) as f64]
+}
+
 /// The capture-step controller driving the world.
 #[derive(Clone, Debug)]
 pub struct CaptureStepWalker {
@@ -90,16 +185,38 @@ pub struct CaptureStepWalker {
     pub controller: FootstepController,
     /// The walking command V̌.
     pub command: Command,
+    /// How the world realises the controller's ZMP offset.
+    pub zmp: ZmpRealisation,
+    /// The ankle gain of [`ZmpRealisation::Ankle`], 1.
+    pub ankle_gain: f32,
 }
 
 impl CaptureStepWalker {
     /// A walker with controller configuration `config` (closed loop forced on).
     pub fn new(config: &FootstepConfig, command: Command) -> Result<Self, ConfigError> {
+        Self::with_zmp(
+            config,
+            command,
+            ZmpRealisation::Exact,
+            OpenLoopWalker::DEFAULT_ANKLE_GAIN,
+        )
+    }
+
+    /// A walker whose ZMP the world realises as `zmp` says (`ankle_gain` is used by
+    /// [`ZmpRealisation::Ankle`] only).
+    pub fn with_zmp(
+        config: &FootstepConfig,
+        command: Command,
+        zmp: ZmpRealisation,
+        ankle_gain: f32,
+    ) -> Result<Self, ConfigError> {
         let mut controller = FootstepController::new(config)?;
         controller.set_closed_loop(true);
         Ok(CaptureStepWalker {
             controller,
             command,
+            zmp,
+            ankle_gain,
         })
     }
 
@@ -115,8 +232,15 @@ impl CaptureStepWalker {
             m.support,
             &out.amplitude,
         );
+        let zmp = match self.zmp {
+            ZmpRealisation::Exact => [out.zmp.x as f64, out.zmp.y as f64],
+            ZmpRealisation::Ankle => {
+                ankle_zmp(cfg.pendulum_constant, self.ankle_gain, &m.com, &out)
+            }
+            ZmpRealisation::Centre => [0.0, 0.0],
+        };
         WorldCommand {
-            zmp: [out.zmp.x as f64, out.zmp.y as f64],
+            zmp,
             step_time: out.step_time as f64,
             footstep: [step.x as f64, step.y as f64],
         }
@@ -161,13 +285,8 @@ impl OpenLoopWalker {
             .controller
             .update(self.command, &m.com, m.support, None);
         let c = self.controller.config().pendulum_constant;
-        // Where the nominal orbit is now: the exchange state s, Ť back in time.
-        let nominal_now = lipm::predict(c, &out.nominal, &Zmp::default(), -out.nominal_step_time);
-        let com = &m.com;
-        let ex = (com.x - nominal_now.x) + (com.vx - nominal_now.vx) / c;
-        let ey = (com.y - nominal_now.y) + (com.vy - nominal_now.vy) / c;
         WorldCommand {
-            zmp: [(self.ankle_gain * ex) as f64, (self.ankle_gain * ey) as f64],
+            zmp: ankle_zmp(c, self.ankle_gain, &m.com, &out),
             step_time: out.step_time as f64,
             footstep: [out.footstep.x as f64, out.footstep.y as f64],
         }
