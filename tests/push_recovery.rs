@@ -114,7 +114,10 @@ fn eq30_leaves_a_push_in_the_gait_and_the_deadbeat_extension_removes_it() {
     let (symmetric, fell_s) = velocity_error_after_push(SagittalStepStrategy::Symmetric);
     let (deadbeat, fell_d) = velocity_error_after_push(SagittalStepStrategy::NextStepDeadbeat);
     assert!(!fell_s && !fell_d);
-    assert!(symmetric > 0.1, "Eq. 30 keeps {symmetric} m/s");
+    // With the horizon floor of Eqs. (27)/(29) (N9) the kept velocity is smaller than
+    // with the printed equations (0.066 against 0.18 m/s, 18 s after a 0.3 m/s push)
+    // but it stays (docs/paper-notes.md, N3).
+    assert!(symmetric > 0.03, "Eq. 30 keeps {symmetric} m/s");
     assert!(deadbeat < 1e-3, "the deadbeat step leaves {deadbeat} m/s");
 }
 

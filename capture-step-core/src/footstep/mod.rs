@@ -123,7 +123,7 @@ impl Default for FootstepConfig {
             latency: 0.01,
             filter_gain: 0.5,
             step_noise_time: 0.07,
-            filter_min_blend: 0.05,
+            filter_min_blend: 0.1,
             zmp_bounds: ZmpBounds {
                 x_min: -0.06,
                 x_max: 0.06,
@@ -741,11 +741,21 @@ impl FootstepController {
         // landing is moved toward it by `measured_landing_weight`.
         if measured_flipped && self.model_support == measured_support {
             if let Some(landing) = self.unconfirmed_landing.take() {
-                let before = lipm::predict(c, &self.previous_measurement, &Zmp::default(), dt);
-                let measured_landing = Offset2 {
-                    x: before.x - rx.x,
-                    y: before.y - rx.y,
+                // The exchange fell τ before this measurement's instant: the previous
+                // measurement moved about the old foot (under the ZMP commanded then)
+                // for dt − τ, and about the new one for τ.
+                let (tau, zmp_before) = match self.timeline.latest_exchange() {
+                    Some((age, zmp)) => (math::clamp(age - latency, 0.0, dt), zmp),
+                    None => (0.5 * dt, Zmp::default()),
                 };
+                let measured_landing = measured_landing(
+                    c,
+                    &self.previous_measurement,
+                    &zmp_before,
+                    dt - tau,
+                    &rx,
+                    tau,
+                );
                 if measured_landing.x.is_finite() && measured_landing.y.is_finite() {
                     let measured_landing =
                         limits.clamp(&measured_landing, measured_support.other());
@@ -757,7 +767,9 @@ impl FootstepController {
                 }
             }
         }
-        self.previous_measurement = rx;
+        if rx.is_finite() {
+            self.previous_measurement = rx;
+        }
 
         // PREDICTIVEFILTER: blend rx into mx (Eqs. 24–26), keep mx plausible.
         let (blend, rejected) = if blend_allowed {
@@ -810,7 +822,13 @@ impl FootstepController {
             nominal_step_time,
             support,
             support_exchanged: exchanged,
-            measured: rx,
+            // A rejected (non-finite) measurement is reported as the last good one, so
+            // that no output or telemetry value is ever NaN.
+            measured: if rx.is_finite() {
+                rx
+            } else {
+                self.previous_measurement
+            },
             filtered: *self.filter.model(),
             predicted,
             blend,
@@ -833,7 +851,9 @@ impl FootstepController {
                 zmp: b.zmp,
                 footstep: b.footstep,
                 footstep_location: b.footstep_location,
-                achievable: b.achievable,
+                // c' is predicted over T (up to T_max, cosh(C·T_max)-fold): reported
+                // within the plausible range like every other state.
+                achievable: clamp_measurement(&b.achievable).0,
                 step_time_case: b.step_time_case,
                 footstep_limited: b.footstep_limited,
                 open_loop: false,
@@ -864,6 +884,29 @@ impl FootstepController {
         };
         self.last = Some(output);
         output
+    }
+}
+
+/// Where the new support foot is, in the old foot's frame, from the measurements on
+/// either side of a support exchange: `before` (old frame) moved `before_time` s about
+/// the old foot under `zmp_before`, then the exchange, then `after_time` s about the new
+/// foot (Z = 0) to `after` (new frame). Solves
+/// after.x = (b.x − F.x)·cosh(Cτ) + b.ẋ/C·sinh(Cτ) for F (per axis), b the state at the
+/// exchange.
+fn measured_landing(
+    pendulum_constant: f32,
+    before: &ComState,
+    zmp_before: &Zmp,
+    before_time: f32,
+    after: &ComState,
+    after_time: f32,
+) -> Offset2 {
+    let b = lipm::predict(pendulum_constant, before, zmp_before, before_time);
+    let ct = pendulum_constant * after_time;
+    let (ch, th) = (math::cosh(ct), math::tanh(ct));
+    Offset2 {
+        x: b.x + b.vx / pendulum_constant * th - after.x / ch,
+        y: b.y + b.vy / pendulum_constant * th - after.y / ch,
     }
 }
 
@@ -1098,7 +1141,7 @@ mod tests {
             ),
             (
                 FootstepConfig {
-                    filter_min_blend: 1.5,
+                    filter_min_blend: 0.1,
                     ..base
                 },
                 "footstep.filter_min_blend",

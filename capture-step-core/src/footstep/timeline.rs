@@ -195,6 +195,21 @@ impl Timeline {
         Some(p.footstep)
     }
 
+    /// The youngest recorded exchange: its age (s before now) and the ZMP offset that
+    /// acted before it.
+    pub fn latest_exchange(&self) -> Option<(f32, Zmp)> {
+        let mut end_age = 0.0f32;
+        for i in 0..self.len {
+            let p = self.nth_newest(i)?;
+            let start_age = end_age + p.duration;
+            if let Some(after) = p.exchange_after {
+                return Some((start_age - after, p.zmp));
+            }
+            end_age = start_age;
+        }
+        None
+    }
+
     /// The footstep S' commanded last for a step off `support`, if a held period was
     /// commanded for that foot.
     pub fn latest_footstep_off(&self, support: Side) -> Option<Offset2> {
