@@ -11,21 +11,31 @@ fn nan_max(worst: f32, x: f32) -> f32 {
     if x.is_nan() || x > worst { x } else { worst }
 }
 
-fn check(config: &FootstepConfig, command: Command) {
+/// Walks undisturbed with the CoM state and support foot `delay` ticks late; from the
+/// 10th step on, for 1000 steps: A = V̌ and T = Ť within 1e-3, |Z| ≤ 5 mm, the world's own
+/// step durations nominal within 1 ms, and no drift of the exchange state or the
+/// footsteps.
+fn check_delayed(config: &FootstepConfig, command: Command, delay: usize) {
     let limits = WorldLimits::matching(config);
     let mut sim = Simulation::new(
         WalkerKind::CaptureStep,
         config,
         limits,
         command,
-        Sensor::perfect(),
+        Sensor::new(delay, 0.0, 0.0, 1),
         2.0,
     )
     .unwrap();
-    // Settle: 20 steps (the world starts on the nominal orbit; this proves it stays).
-    while sim.world.steps < 20 {
+    // Settle: 10 steps (the world starts on the nominal orbit; with a delay the first
+    // measurements are not yet late, which the loop must absorb).
+    while sim.world.steps < 10 {
         sim.tick(None);
     }
+    let label = format!(
+        "{command:?} with {delay} ticks of delay, latency {}",
+        config.latency
+    );
+    let mut worst_z = 0.0f32;
     let start_steps = sim.world.steps;
     let mut worst_a = 0.0f32;
     let mut worst_t = 0.0f32;
@@ -38,7 +48,7 @@ fn check(config: &FootstepConfig, command: Command) {
     while sim.world.steps < start_steps + 1000 {
         let support_before = sim.world.support;
         let report = sim.tick(None);
-        assert!(!sim.world.fallen, "{command:?}: fell");
+        assert!(!sim.world.fallen, "{label}: fell");
         let out = *sim.walker.last().unwrap();
         for (name, x) in [
             ("A_x", out.amplitude.x),
@@ -47,12 +57,14 @@ fn check(config: &FootstepConfig, command: Command) {
             ("T", out.step_time),
             ("Ť", out.nominal_step_time),
         ] {
-            assert!(x.is_finite(), "{command:?}: {name} = {x}");
+            assert!(x.is_finite(), "{label}: {name} = {x}");
         }
         worst_a = nan_max(worst_a, (out.amplitude.x - command.x).abs());
         worst_a = nan_max(worst_a, (out.amplitude.y - command.y).abs());
         worst_a = nan_max(worst_a, (out.amplitude.yaw - command.yaw).abs());
         worst_t = nan_max(worst_t, (out.step_time - out.nominal_step_time).abs());
+        worst_z = nan_max(worst_z, out.zmp.x.abs());
+        worst_z = nan_max(worst_z, out.zmp.y.abs());
         if report.exchanged {
             let w = &sim.world;
             let state = w.last_exchange_state.unwrap();
@@ -60,7 +72,7 @@ fn check(config: &FootstepConfig, command: Command) {
                 [state.x, state.vx, state.y, state.vy]
                     .iter()
                     .all(|v| v.is_finite()),
-                "{command:?}: exchange state {state:?}"
+                "{label}: exchange state {state:?}"
             );
             exchange_positions.push(state);
             feet.push(w.support_foot);
@@ -71,17 +83,18 @@ fn check(config: &FootstepConfig, command: Command) {
                 let nominal =
                     reference::nominal_step_duration(&shape, &clean, support_before) as f64;
                 let e = ((t - previous) - nominal).abs();
-                assert!(e.is_finite(), "{command:?}: step duration {}", t - previous);
+                assert!(e.is_finite(), "{label}: step duration {}", t - previous);
                 worst_duration = worst_duration.max(e);
             }
             last_exchange_time = Some(t);
         }
     }
-    assert!(worst_a < 1e-3, "{command:?}: |A - V| reached {worst_a}");
-    assert!(worst_t < 1e-3, "{command:?}: |T - Ť| reached {worst_t}");
+    assert!(worst_a < 1e-3, "{label}: |A - V| reached {worst_a}");
+    assert!(worst_t < 1e-3, "{label}: |T - Ť| reached {worst_t}");
+    assert!(worst_z <= 0.005, "{label}: |Z| reached {worst_z}");
     assert!(
         worst_duration < 1e-3,
-        "{command:?}: the world's step duration is off the nominal by {worst_duration} s"
+        "{label}: the world's step duration is off the nominal by {worst_duration} s"
     );
     // No drift: the CoM state at the instant of the exchange is the same in step 10 and
     // step 1000 (same support foot: the two steps are an even number apart).
@@ -90,7 +103,7 @@ fn check(config: &FootstepConfig, command: Command) {
     let drift = early.distance(&late);
     assert!(
         drift.is_finite() && drift < 1e-3,
-        "{command:?}: exchange state drifted by {drift}"
+        "{label}: exchange state drifted by {drift}"
     );
     // The world's footsteps repeat every two steps: the same displacement from foot to
     // foot in step 10 and step 1000.
@@ -99,8 +112,12 @@ fn check(config: &FootstepConfig, command: Command) {
     let e = libm::hypot(a[0] - b[0], a[1] - b[1]);
     assert!(
         e.is_finite() && e < 1e-3,
-        "{command:?}: footstep {a:?} became {b:?}"
+        "{label}: footstep {a:?} became {b:?}"
     );
+}
+
+fn check(config: &FootstepConfig, command: Command) {
+    check_delayed(config, command, 0);
 }
 
 fn grid() -> Vec<Command> {
@@ -114,6 +131,37 @@ fn grid() -> Vec<Command> {
         }
     }
     out
+}
+
+/// Issue "Footstep control under a real robot's conditions", item 1: the state delayed by
+/// k = 0…6 control periods (0–60 ms) with `latency` matched, over the x–y command grid
+/// (yaw is covered at k = 0 by `nominal_invariant_over_a_command_grid`: the pendulum
+/// world ignores it, only A_ψ = V̌_ψ is checked there).
+#[test]
+fn nominal_invariant_under_latency() {
+    let values = [-1.0f32, -0.5, 0.0, 0.5, 1.0];
+    let mut runs = Vec::new();
+    for k in 0..=6usize {
+        for &x in &values {
+            for &y in &values {
+                runs.push((k, Command::new(x, y, 0.0)));
+            }
+        }
+    }
+    // Two threads: the grid is 175 runs of 1010 steps.
+    std::thread::scope(|scope| {
+        for half in runs.chunks(runs.len().div_ceil(2)) {
+            scope.spawn(move || {
+                for &(k, command) in half {
+                    let config = FootstepConfig {
+                        latency: k as f32 * 0.01,
+                        ..FootstepConfig::default()
+                    };
+                    check_delayed(&config, command, k);
+                }
+            });
+        }
+    });
 }
 
 #[test]
@@ -151,5 +199,61 @@ fn nominal_invariant_with_the_deadbeat_option() {
         Command::new(0.5, -1.0, -1.0),
     ] {
         check(&config, command);
+    }
+}
+
+/// A latency that does not match the delay (the default 10 ms with an undelayed state,
+/// or 10 ms off either way) is not nominal: footstep control's actions are timed from
+/// now, and a state whose time is off by δ asks for steps δ early or late every step
+/// (`docs/paper-notes.md`, N11). It must stay bounded, stable and upright: no fall in
+/// 1000 steps, |A − V̌| within 0.4, and no growth from the first to the second half.
+#[test]
+fn a_mismatched_latency_is_bounded_and_does_not_grow() {
+    for (delay, latency) in [(0usize, 0.01f32), (3, 0.02), (3, 0.04), (1, 0.0)] {
+        for command in [
+            Command::new(0.0, 0.0, 0.0),
+            Command::new(0.5, 0.0, 0.0),
+            Command::new(0.0, -0.5, 0.0),
+        ] {
+            let config = FootstepConfig {
+                latency,
+                ..FootstepConfig::default()
+            };
+            let mut sim = Simulation::new(
+                WalkerKind::CaptureStep,
+                &config,
+                WorldLimits::matching(&config),
+                command,
+                Sensor::new(delay, 0.0, 0.0, 1),
+                2.0,
+            )
+            .unwrap();
+            let mut halves = [0.0f32; 2];
+            while sim.world.steps < 1010 {
+                sim.tick(None);
+                assert!(
+                    !sim.world.fallen,
+                    "{command:?}, delay {delay}, latency {latency}: fell"
+                );
+                let out = *sim.walker.last().unwrap();
+                assert!(out.zmp.x.is_finite() && out.zmp.y.is_finite());
+                if sim.world.steps >= 10 {
+                    let e = (out.amplitude.x - command.x)
+                        .abs()
+                        .max((out.amplitude.y - command.y).abs());
+                    let half = usize::from(sim.world.steps >= 510);
+                    halves[half] = nan_max(halves[half], e);
+                }
+            }
+            let label = format!("{command:?}, delay {delay}, latency {latency}");
+            assert!(
+                halves[0] <= 0.4 && halves[1] <= 0.4,
+                "{label}: |A - V| {halves:?}"
+            );
+            assert!(
+                halves[1] <= 1.1 * halves[0] + 0.01,
+                "{label}: grows {halves:?}"
+            );
+        }
     }
 }
