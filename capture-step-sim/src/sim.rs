@@ -1,0 +1,645 @@
+//! The loop: MuJoCo physics at the model's time step (1 ms), `Controller::tick` every
+//! control period (`footstep.control_period`, 10 ms), the targets applied as position
+//! actuator goals after the actuation delay.
+
+use crate::error::SimError;
+use crate::log::LogRow;
+use crate::robot::{Robot, config_error};
+use crate::sensors::{SensorModel, Snapshot};
+use capture_step_core::estimation::ImuReading;
+use capture_step_core::estimation::attitude::STANDARD_GRAVITY;
+use capture_step_core::estimation::support::SupportDetector;
+use capture_step_core::joints::JOINT_COUNT;
+use capture_step_core::{Command, Controller, JointArray, Sensors, Side};
+use mujoco_rs::prelude::*;
+use serde::Serialize;
+use std::collections::VecDeque;
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Instant;
+
+/// What to run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Scenario {
+    /// The walking command V̌ = (x, y, yaw), each in [−1, 1].
+    pub command: [f32; 3],
+    /// Simulated time, s, from the first tick.
+    pub duration: f64,
+    /// Capture steps (`true`) or the open-loop gait.
+    pub closed_loop: bool,
+    /// Whether to walk at all (`false`: stand in the halt pose).
+    pub walk: bool,
+    /// How long to stand in the halt pose before walking is requested, s.
+    pub stand_time: f64,
+    /// How long after walking is requested the averages start, s (the halt → gait blend
+    /// and the command ramp).
+    pub startup_time: f64,
+}
+
+impl Scenario {
+    /// Walking at `command` for `duration` s, closed loop, after 1 s of standing;
+    /// averages from 3 s after the walking request.
+    pub fn walk(command: [f32; 3], duration: f64) -> Scenario {
+        Scenario {
+            command,
+            duration,
+            closed_loop: true,
+            walk: true,
+            stand_time: 1.0,
+            startup_time: 3.0,
+        }
+    }
+
+    /// Standing in the halt pose for `duration` s.
+    pub fn stand(duration: f64) -> Scenario {
+        Scenario {
+            command: [0.0; 3],
+            duration,
+            closed_loop: true,
+            walk: false,
+            stand_time: duration,
+            startup_time: 0.0,
+        }
+    }
+
+    fn validate(&self) -> Result<(), SimError> {
+        if !self
+            .command
+            .iter()
+            .all(|c| c.is_finite() && (-1.0..=1.0).contains(c))
+        {
+            return Err(SimError::Scenario(format!(
+                "every command component must lie within [-1, 1], not {:?}",
+                self.command
+            )));
+        }
+        for (name, v, max) in [
+            ("duration", self.duration, 3600.0),
+            ("stand time", self.stand_time, 3600.0),
+            ("startup time", self.startup_time, 3600.0),
+        ] {
+            if !v.is_finite() || !(0.0..=max).contains(&v) {
+                return Err(SimError::Scenario(format!(
+                    "the {name} must lie within [0, {max}] s, not {v}"
+                )));
+            }
+        }
+        if self.duration < 0.05 {
+            return Err(SimError::Scenario(format!(
+                "the duration must be at least 0.05 s, not {}",
+                self.duration
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Achieved velocities, ground truth, in the trunk's heading frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Achieved {
+    /// Forward, m/s.
+    pub vx: f64,
+    /// Leftward, m/s.
+    pub vy: f64,
+    /// Turning (counter-clockwise), rad/s.
+    pub vyaw: f64,
+}
+
+/// The one-line summary of a run (the `--json` file).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct WalkSummary {
+    /// The robot's name.
+    pub robot: String,
+    /// The command V̌.
+    pub command: [f32; 3],
+    /// Requested simulated time, s.
+    pub duration_s: f64,
+    /// Capture steps on.
+    pub closed_loop: bool,
+    /// The robot fell (trunk below half its start height, or tilted beyond 45°).
+    pub fell: bool,
+    /// Simulated time of the fall, s (none if it did not fall).
+    pub fell_at_s: Option<f64>,
+    /// Mean ground-truth velocities after the start-up (zero if the window is empty).
+    pub achieved: Achieved,
+    /// Ground-truth support exchanges per second in the same window.
+    pub step_frequency_hz: f64,
+    /// Simulated seconds per wall-clock second.
+    pub real_time_factor: f64,
+    /// The seed of the sensor noise.
+    pub seed: u64,
+}
+
+/// A finished run: the summary and one log row per tick.
+#[derive(Clone, Debug)]
+pub struct WalkResult {
+    /// The summary.
+    pub summary: WalkSummary,
+    /// One row per control tick.
+    pub log: Vec<LogRow>,
+}
+
+/// Trunk tilt beyond which the robot counts as fallen, rad (45°).
+pub const FALL_TILT: f64 = core::f64::consts::FRAC_PI_4;
+
+/// Loads the robot in `robot_dir` and runs `scenario` on it with sensor noise from `seed`.
+pub fn run_walk(
+    robot_dir: impl AsRef<Path>,
+    scenario: &Scenario,
+    seed: u64,
+) -> Result<WalkResult, SimError> {
+    let robot = Robot::load(robot_dir)?;
+    run_robot(&robot, scenario, seed, |_, _| Ok(()))
+}
+
+/// Runs `scenario` on a loaded robot. `on_tick(data, time)` is called after every control
+/// tick, for observers such as the video writer; it must only read `data` (the `&mut`
+/// is what MuJoCo's scene update asks for), and an error it returns ends the run.
+pub fn run_robot(
+    robot: &Robot,
+    scenario: &Scenario,
+    seed: u64,
+    mut on_tick: impl FnMut(&mut MjData<Arc<MjModel>>, f64) -> Result<(), SimError>,
+) -> Result<WalkResult, SimError> {
+    scenario.validate()?;
+    let wall = Instant::now();
+    let config = robot.config;
+    let model = Arc::clone(&robot.model);
+    let timestep = model.ffi().opt.timestep;
+    let period = f64::from(config.footstep.control_period);
+    let ratio = period / timestep;
+    let steps_per_tick = libm::round(ratio);
+    if timestep.is_nan()
+        || timestep <= 0.0
+        || steps_per_tick < 1.0
+        || (ratio - steps_per_tick).abs() > 1e-6
+    {
+        return Err(SimError::field(
+            robot.dir.join(crate::robot::CONFIG_FILE),
+            "footstep.control_period",
+            format!(
+                "must be a whole multiple of the model's time step {timestep} s, not {period} s"
+            ),
+        ));
+    }
+    let steps_per_tick = steps_per_tick as u64;
+    let delay_steps = |d: f64| libm::round(d / timestep) as u64;
+    let observation_steps = delay_steps(robot.sensors.observation_delay);
+    let actuation_steps = delay_steps(robot.sensors.actuation_delay);
+
+    let config_path = robot.dir.join(crate::robot::CONFIG_FILE);
+    let mut controller = Controller::new(&config).map_err(|e| config_error(&config_path, &e))?;
+    controller.set_closed_loop(scenario.closed_loop);
+    let mut sensors = SensorModel::new(robot.sensors, seed);
+
+    let mut data = MjData::new(Arc::clone(&model));
+    let halt = halt_targets(robot)?;
+    place_in_pose(robot, &mut data, &halt);
+    let start_trunk_z = data.xpos().get(robot.trunk_body).map_or(0.0, |p| p[2]);
+    apply_targets(robot, &mut data, &halt);
+
+    let mut history: VecDeque<Snapshot> = VecDeque::with_capacity(observation_steps as usize + 2);
+    let mut pending: VecDeque<(u64, JointArray<f32>)> = VecDeque::new();
+    let total_steps = libm::ceil(scenario.duration / timestep) as u64;
+    let walk_step = libm::round(scenario.stand_time / timestep) as u64;
+    let average_from = scenario.stand_time + scenario.startup_time;
+
+    let mut log = Vec::with_capacity((total_steps / steps_per_tick) as usize + 1);
+    let mut truth = GroundTruth::new(robot, &data);
+    let mut window = Window::new();
+    let mut fell_at = None;
+    let mut last_tick_time: Option<f64> = None;
+
+    for step in 0..total_steps {
+        history.push_back(snapshot(robot, &data));
+        while history.len() > observation_steps as usize + 1 {
+            history.pop_front();
+        }
+        if step % steps_per_tick == 0 {
+            let time = data.ffi().time;
+            if scenario.walk && step >= walk_step {
+                controller.set_walking(true);
+                controller.set_command(Command::new(
+                    scenario.command[0],
+                    scenario.command[1],
+                    scenario.command[2],
+                ));
+            }
+            let observed = history
+                .front()
+                .copied()
+                .unwrap_or_else(|| snapshot(robot, &data));
+            let dt = last_tick_time.map_or(period, |t| time - t) as f32;
+            last_tick_time = Some(time);
+            let input: Sensors = sensors.build_sensors(&robot.joints, &observed, dt);
+            let targets = controller.tick(&input);
+            pending.push_back((step + actuation_steps, targets));
+            let state = truth.update(robot, &data, period, controller.telemetry().support);
+            if time >= average_from {
+                window.update(time, &state);
+            }
+            log.push(LogRow::new(
+                time,
+                &controller.telemetry(),
+                &input,
+                &targets,
+                &state,
+            ));
+            on_tick(&mut data, time)?;
+            if state.fallen(start_trunk_z) {
+                fell_at = Some(time);
+                break;
+            }
+        }
+        while pending.front().is_some_and(|(due, _)| *due <= step) {
+            if let Some((_, targets)) = pending.pop_front() {
+                apply_targets(robot, &mut data, &targets);
+            }
+        }
+        data.step();
+        if !data.qpos().iter().all(|q| q.is_finite()) {
+            return Err(SimError::Diverged {
+                time: data.ffi().time,
+                message: "qpos is not finite".into(),
+            });
+        }
+    }
+
+    let sim_time = data.ffi().time;
+    let wall_time = wall.elapsed().as_secs_f64();
+    let (achieved, step_frequency_hz) = window.result();
+    Ok(WalkResult {
+        summary: WalkSummary {
+            robot: robot.name.clone(),
+            command: scenario.command,
+            duration_s: scenario.duration,
+            closed_loop: scenario.closed_loop,
+            fell: fell_at.is_some(),
+            fell_at_s: fell_at,
+            achieved,
+            step_frequency_hz,
+            real_time_factor: if wall_time > 0.0 {
+                sim_time / wall_time
+            } else {
+                0.0
+            },
+            seed,
+        },
+        log,
+    })
+}
+
+/// The controller's halt pose: the targets of a fresh controller's first tick on an
+/// upright, resting robot (a throwaway controller, so the run's own one starts fresh).
+fn halt_targets(robot: &Robot) -> Result<JointArray<f32>, SimError> {
+    let mut probe = Controller::new(&robot.config)
+        .map_err(|e| config_error(&robot.dir.join(crate::robot::CONFIG_FILE), &e))?;
+    let imu = match robot.sensors.imu {
+        crate::sensors::ImuKind::Raw => ImuReading::Raw {
+            gyro: [0.0; 3],
+            accel: [0.0, 0.0, STANDARD_GRAVITY],
+        },
+        crate::sensors::ImuKind::Attitude => ImuReading::Attitude {
+            roll: 0.0,
+            pitch: 0.0,
+        },
+    };
+    Ok(probe.tick(&Sensors {
+        joint_angles: JointArray::splat(0.0),
+        imu,
+        dt: robot.config.footstep.control_period,
+    }))
+}
+
+/// Sets the joints to `pose` and lowers the trunk so the lowest sole point touches z = 0.
+fn place_in_pose(robot: &Robot, data: &mut MjData<Arc<MjModel>>, pose: &JointArray<f32>) {
+    {
+        let qpos = data.qpos_mut();
+        for j in &robot.joints {
+            if let Some(q) = qpos.get_mut(j.qpos_adr) {
+                *q = j.to_mjcf(f64::from(pose[j.id]));
+            }
+        }
+    }
+    data.forward();
+    // Pitch the trunk so that the soles are level (the halt pose's foot pitch is
+    // relative to the trunk): the mean sole pitch of both feet, undone about +y.
+    let sole_pitch = |body: usize| {
+        data.xmat()
+            .get(body)
+            .map_or(0.0, |m| libm::atan2(-m[6], m[8]))
+    };
+    let pitch = 0.5 * (sole_pitch(robot.left_foot_body) + sole_pitch(robot.right_foot_body));
+    if let Some(quat) = data
+        .qpos_mut()
+        .get_mut(robot.trunk_qpos_adr + 3..robot.trunk_qpos_adr + 7)
+    {
+        // Rotation by −pitch about +y: (cos(−p/2), 0, sin(−p/2), 0).
+        quat.copy_from_slice(&[libm::cos(-0.5 * pitch), 0.0, libm::sin(-0.5 * pitch), 0.0]);
+    }
+    data.forward();
+    let lowest = lowest_sole_point(robot, data);
+    if let Some(z) = data.qpos_mut().get_mut(robot.trunk_qpos_adr + 2) {
+        *z -= lowest;
+    }
+    data.forward();
+}
+
+/// The lowest z of the feet's geoms (boxes by their corners, others by their bounding
+/// sphere), m.
+fn lowest_sole_point(robot: &Robot, data: &MjData<Arc<MjModel>>) -> f64 {
+    let model = &robot.model;
+    let mut lowest = f64::INFINITY;
+    for (g, &body) in model.geom_bodyid().iter().enumerate() {
+        let body = usize::try_from(body).unwrap_or(usize::MAX);
+        if body != robot.left_foot_body && body != robot.right_foot_body {
+            continue;
+        }
+        let (Some(pos), Some(mat), Some(size), Some(kind), Some(rbound)) = (
+            data.geom_xpos().get(g),
+            data.geom_xmat().get(g),
+            model.geom_size().get(g),
+            model.geom_type().get(g),
+            model.geom_rbound().get(g),
+        ) else {
+            continue;
+        };
+        if *kind == MjtGeomBase::mjGEOM_BOX {
+            for corner in 0..8u8 {
+                let s = |bit: u8| if corner & bit != 0 { 1.0 } else { -1.0 };
+                let local = [s(1) * size[0], s(2) * size[1], s(4) * size[2]];
+                let z = pos[2] + mat[6] * local[0] + mat[7] * local[1] + mat[8] * local[2];
+                lowest = lowest.min(z);
+            }
+        } else {
+            lowest = lowest.min(pos[2] - rbound);
+        }
+    }
+    if lowest.is_finite() { lowest } else { 0.0 }
+}
+
+/// Writes core-convention joint targets as position goals of every actuator of each joint.
+fn apply_targets(robot: &Robot, data: &mut MjData<Arc<MjModel>>, targets: &JointArray<f32>) {
+    let ctrl = data.ctrl_mut();
+    for j in &robot.joints {
+        let goal = j.to_mjcf(f64::from(targets[j.id]));
+        for &a in &j.actuators {
+            if let Some(c) = ctrl.get_mut(a) {
+                *c = goal;
+            }
+        }
+    }
+}
+
+fn snapshot(robot: &Robot, data: &MjData<Arc<MjModel>>) -> Snapshot {
+    let qpos = data.qpos();
+    let mut joint_angles = [0.0; JOINT_COUNT];
+    for (slot, j) in joint_angles.iter_mut().zip(&robot.joints) {
+        *slot = qpos.get(j.qpos_adr).copied().unwrap_or(0.0);
+    }
+    let s = data.sensordata();
+    let three = |adr: usize| {
+        [
+            s.get(adr).copied().unwrap_or(0.0),
+            s.get(adr + 1).copied().unwrap_or(0.0),
+            s.get(adr + 2).copied().unwrap_or(0.0),
+        ]
+    };
+    let (roll, pitch, _) = trunk_euler(robot, data);
+    Snapshot {
+        joint_angles,
+        gyro: three(robot.gyro_adr),
+        accel: three(robot.accel_adr),
+        roll,
+        pitch,
+    }
+}
+
+/// Trunk Z-Y-X Euler angles (roll, pitch, yaw) from its world rotation, rad.
+fn trunk_euler(robot: &Robot, data: &MjData<Arc<MjModel>>) -> (f64, f64, f64) {
+    let Some(m) = data.xmat().get(robot.trunk_body) else {
+        return (0.0, 0.0, 0.0);
+    };
+    let pitch = libm::asin((-m[6]).clamp(-1.0, 1.0));
+    let roll = libm::atan2(m[7], m[8]);
+    let yaw = libm::atan2(m[3], m[0]);
+    (roll, pitch, yaw)
+}
+
+/// Ground truth of one tick (goes to the log, never to the controller).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TruthState {
+    /// Whole-robot CoM, world, m.
+    pub com: [f64; 3],
+    /// CoM velocity (finite difference over the last control period), world, m/s.
+    pub com_velocity: [f64; 3],
+    /// Trunk origin, world, m.
+    pub trunk: [f64; 3],
+    /// Trunk roll, pitch, yaw (Z-Y-X), rad.
+    pub trunk_rpy: [f64; 3],
+    /// Unwrapped trunk yaw, rad.
+    pub yaw_unwrapped: f64,
+    /// Trunk tilt from vertical, rad.
+    pub tilt: f64,
+    /// Left and right foot (ankle body origin) heights, m.
+    pub foot_z: [f64; 2],
+    /// Left and right foot (ankle body origin) x and y, world, m.
+    pub foot_xy: [[f64; 2]; 2],
+    /// Support foot from the true foot heights (5 mm hysteresis): +1 right, −1 left.
+    pub support: f32,
+    /// The realised position of the swing foot: its sole centre (x, y, m) and heading
+    /// (yaw, rad) in the frame of the support foot that *state estimation* reports
+    /// (origin at that foot's sole centre, x along its heading), from the true poses.
+    pub swing_foot: [f64; 3],
+    /// True joint angles in the core's convention, rad.
+    pub joints: [f64; JOINT_COUNT],
+}
+
+impl TruthState {
+    fn fallen(&self, start_trunk_z: f64) -> bool {
+        self.trunk[2] < 0.5 * start_trunk_z || self.tilt > FALL_TILT
+    }
+}
+
+struct GroundTruth {
+    last_com: [f64; 3],
+    last_yaw: f64,
+    yaw_unwrapped: f64,
+    support: SupportDetector,
+}
+
+/// A foot's sole centre (world, m: `foot_height` below the ankle along the foot's −z)
+/// and its heading (yaw of its x axis, rad).
+fn sole_pose(data: &MjData<Arc<MjModel>>, body: usize, foot_height: f64) -> ([f64; 3], f64) {
+    let p = body_pos(data, body);
+    let Some(m) = data.xmat().get(body) else {
+        return (p, 0.0);
+    };
+    (
+        [
+            p[0] - m[2] * foot_height,
+            p[1] - m[5] * foot_height,
+            p[2] - m[8] * foot_height,
+        ],
+        libm::atan2(m[3], m[0]),
+    )
+}
+
+fn body_pos(data: &MjData<Arc<MjModel>>, body: usize) -> [f64; 3] {
+    data.xpos().get(body).copied().unwrap_or([0.0; 3])
+}
+
+impl GroundTruth {
+    fn new(robot: &Robot, data: &MjData<Arc<MjModel>>) -> GroundTruth {
+        let (_, _, yaw) = trunk_euler(robot, data);
+        GroundTruth {
+            last_com: data
+                .subtree_com()
+                .get(robot.trunk_body)
+                .copied()
+                .unwrap_or([0.0; 3]),
+            last_yaw: yaw,
+            yaw_unwrapped: yaw,
+            support: SupportDetector::new(Side::Right),
+        }
+    }
+
+    fn update(
+        &mut self,
+        robot: &Robot,
+        data: &MjData<Arc<MjModel>>,
+        period: f64,
+        estimated_support: Side,
+    ) -> TruthState {
+        let com = data
+            .subtree_com()
+            .get(robot.trunk_body)
+            .copied()
+            .unwrap_or([0.0; 3]);
+        let com_velocity = [
+            (com[0] - self.last_com[0]) / period,
+            (com[1] - self.last_com[1]) / period,
+            (com[2] - self.last_com[2]) / period,
+        ];
+        self.last_com = com;
+        let (roll, pitch, yaw) = trunk_euler(robot, data);
+        let mut d = yaw - self.last_yaw;
+        while d > core::f64::consts::PI {
+            d -= core::f64::consts::TAU;
+        }
+        while d < -core::f64::consts::PI {
+            d += core::f64::consts::TAU;
+        }
+        self.yaw_unwrapped += d;
+        self.last_yaw = yaw;
+        let tilt = data
+            .xmat()
+            .get(robot.trunk_body)
+            .map_or(0.0, |m| libm::acos(m[8].clamp(-1.0, 1.0)));
+        let left = body_pos(data, robot.left_foot_body);
+        let right = body_pos(data, robot.right_foot_body);
+        let foot_z = [left[2], right[2]];
+        self.support
+            .update(foot_z[0] as f32, foot_z[1] as f32, 0.005);
+        let core = robot.core_angles(data.qpos());
+        let foot_height = f64::from(robot.config.estimation.foot_height);
+        let (support_body, swing_body) = match estimated_support {
+            Side::Left => (robot.left_foot_body, robot.right_foot_body),
+            Side::Right => (robot.right_foot_body, robot.left_foot_body),
+        };
+        let (sp, syaw) = sole_pose(data, support_body, foot_height);
+        let (wp, wyaw) = sole_pose(data, swing_body, foot_height);
+        let (s, c) = (libm::sin(syaw), libm::cos(syaw));
+        let (dx, dy) = (wp[0] - sp[0], wp[1] - sp[1]);
+        let mut dyaw = wyaw - syaw;
+        while dyaw > core::f64::consts::PI {
+            dyaw -= core::f64::consts::TAU;
+        }
+        while dyaw < -core::f64::consts::PI {
+            dyaw += core::f64::consts::TAU;
+        }
+        let swing_foot = [c * dx + s * dy, -s * dx + c * dy, dyaw];
+        TruthState {
+            com,
+            com_velocity,
+            trunk: body_pos(data, robot.trunk_body),
+            trunk_rpy: [roll, pitch, yaw],
+            yaw_unwrapped: self.yaw_unwrapped,
+            tilt,
+            foot_z,
+            foot_xy: [[left[0], left[1]], [right[0], right[1]]],
+            support: self.support.support().sign(),
+            swing_foot,
+            joints: core.0,
+        }
+    }
+}
+
+/// Averages of the ground truth after the start-up.
+struct Window {
+    started: bool,
+    start_time: f64,
+    end_time: f64,
+    start_yaw: f64,
+    end_yaw: f64,
+    last_com: [f64; 3],
+    forward: f64,
+    left: f64,
+    exchanges: u32,
+    last_support: f32,
+}
+
+impl Window {
+    fn new() -> Window {
+        Window {
+            started: false,
+            start_time: 0.0,
+            end_time: 0.0,
+            start_yaw: 0.0,
+            end_yaw: 0.0,
+            last_com: [0.0; 3],
+            forward: 0.0,
+            left: 0.0,
+            exchanges: 0,
+            last_support: 0.0,
+        }
+    }
+
+    fn update(&mut self, time: f64, state: &TruthState) {
+        if !self.started {
+            self.started = true;
+            self.start_time = time;
+            self.start_yaw = state.yaw_unwrapped;
+            self.last_com = state.com;
+            self.last_support = state.support;
+        }
+        let dx = state.com[0] - self.last_com[0];
+        let dy = state.com[1] - self.last_com[1];
+        let (s, c) = (libm::sin(state.trunk_rpy[2]), libm::cos(state.trunk_rpy[2]));
+        // The step of the CoM in the trunk's heading frame.
+        self.forward += c * dx + s * dy;
+        self.left += -s * dx + c * dy;
+        self.last_com = state.com;
+        if state.support != self.last_support {
+            self.exchanges += 1;
+            self.last_support = state.support;
+        }
+        self.end_time = time;
+        self.end_yaw = state.yaw_unwrapped;
+    }
+
+    fn result(&self) -> (Achieved, f64) {
+        let span = self.end_time - self.start_time;
+        if !self.started || span <= 0.0 {
+            return (Achieved::default(), 0.0);
+        }
+        (
+            Achieved {
+                vx: self.forward / span,
+                vy: self.left / span,
+                vyaw: (self.end_yaw - self.start_yaw) / span,
+            },
+            f64::from(self.exchanges) / span,
+        )
+    }
+}
