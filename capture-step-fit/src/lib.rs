@@ -1,1 +1,630 @@
-//! capture-step-fit: the paper's calibration step (Sections 6.1-6.2) as a library.
+//! Fit the capture-step pendulum to logs of a robot walking open loop — the paper's
+//! calibration step (Missura, Bennewitz, Behnke 2020, Sections 6.1–6.2, Fig. 5) as a
+//! library and a command-line tool.
+//!
+//! The paper never hand-tunes the pendulum constant C (ẍ = C²x, Eq. 13) or the
+//! reference-trajectory parameters α, δ, ω, σ (Eqs. 21–23): it fits them to the CoM
+//! trajectory of the robot walking with the open-loop CPG. This crate does that from
+//! one or more CSV logs ([`log::REQUIRED_COLUMNS`]) and writes the fitted values, each
+//! with an uncertainty, the residuals per step, and a configuration file the
+//! controller loads as it is.
+//!
+//! It is a crate of its own (host-side, `std`) rather than a module of the MuJoCo
+//! simulator so that a team can fit the logs of their **real robot** without building
+//! MuJoCo; the simulator's `fit` subcommand calls [`fit_files`] and
+//! [`write_outputs`].
+//!
+//! ```no_run
+//! use capture_step_fit::{FitOptions, fit_files, fitted_config};
+//! let report = fit_files(&["walk.csv".as_ref()], &FitOptions::default())?;
+//! println!("C = {} ± {} 1/s", report.c.value, report.c.std);
+//! let config = fitted_config(&capture_step_core::Config::default(), &report, true);
+//! # Ok::<(), capture_step_fit::FitError>(())
+//! ```
+//!
+//! # Method
+//! 1. Cut every log into steps at the support exchanges (a change of `support`); the
+//!    first and last run of a log are incomplete and dropped.
+//! 2. Fit one C and one CoM offset b = (b_x, b_y) shared by all steps, and a free
+//!    start state per step and axis, to the positions *and* velocities (Eqs. 14–15) —
+//!    see [`pendulum`] for the model, the variable-projection
+//!    Levenberg–Marquardt solver and the robust weighting (Huber, then Tukey's
+//!    bisquare; the spikes of the first ticks after an exchange get weight 0).
+//! 3. Find every step's exchange instant and end-of-step state, and fit α, δ, ω, σ
+//!    to them across commands (see [`reference`](mod@crate::reference)).
+//! 4. Uncertainties: C and b from the Gauss–Newton covariance s²(J̃ᵀJ̃)⁻¹ at the
+//!    solution (J̃ the projected Jacobian, s² the residual variance of the
+//!    standardised weighted residuals); α, δ, ω, σ from the scatter of the per-step
+//!    values about their fitted relation (OLS covariance scaled by the residual
+//!    variance), plus C's and b's covariance propagated through them by central
+//!    differences.
+//! 5. Optionally, the footstep the gait realises per unit amplitude, from the
+//!    optional `foot_*`/`amp_*` columns ([`realisation`]), and a Fig. 5-style SVG per
+//!    log ([`plot::plot_log`]).
+//!
+//! # Outputs
+//! [`FitReport`] serialises to the JSON report (`C`, `alpha`, `delta`, `omega`,
+//! `sigma` each `{"value", "std"}`); [`fitted_config`] and [`config_toml`] give the
+//! whole `capture_step_core::Config` (base configuration with `footstep.pendulum_constant`,
+//! `lateral_apex_distance`, `min_lateral_exchange`, `max_lateral_exchange`,
+//! `sagittal_exchange` and `estimation.com_offset_x/y` replaced) as TOML that
+//! `toml::from_str::<capture_step_core::Config>` reads as it is; [`write_outputs`]
+//! writes both. The crate's README has the CSV schema, the measured accuracy and the
+//! timing.
+
+#![forbid(unsafe_code)]
+#![deny(missing_docs)]
+
+pub mod error;
+pub mod log;
+pub mod pendulum;
+pub mod plot;
+pub mod predict;
+pub mod realisation;
+pub mod reference;
+pub mod segment;
+
+pub use error::{FitError, Location};
+pub use log::{Log, OPTIONAL_COLUMNS, REQUIRED_COLUMNS, Sample, read_log, read_log_from_reader};
+pub use predict::{PredictionError, prediction_error};
+pub use realisation::{Realisation, scale_swing_gains};
+pub use reference::Estimate;
+
+use nalgebra::Matrix3;
+use std::path::Path;
+
+/// Options of the fit. [`Default`] is what the command-line tool uses.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FitOptions {
+    /// Rows to drop at the start of every step (hard trimming on top of the robust
+    /// weighting). Default 0: the robust weights alone handle the exchange spikes.
+    pub skip_after_exchange: usize,
+    /// A step with fewer rows (after trimming) is not used. Default 6.
+    pub min_samples_per_step: usize,
+    /// Steps after a command change before a step counts for α, δ, ω, σ (the gait
+    /// needs them to reach its new orbit). Default 2.
+    pub settle_steps: usize,
+    /// Each command in the logs needs at least this many usable steps. Default 3.
+    pub min_steps_per_command: usize,
+    /// Delay of the velocity column behind the position column, s (e.g. 0.02 for the
+    /// core's 5-sample velocity window at 100 Hz, if the log does not compensate it).
+    /// Default 0.
+    pub velocity_delay: f64,
+    /// The range searched for the starting value of C, 1/s. Default [0.3, 30].
+    pub c_range: [f64; 2],
+    /// Include every row's residuals in the report (large). Default false.
+    pub residual_samples: bool,
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        FitOptions {
+            skip_after_exchange: 0,
+            min_samples_per_step: 6,
+            settle_steps: 2,
+            min_steps_per_command: 3,
+            velocity_delay: 0.0,
+            c_range: [0.3, 30.0],
+            residual_samples: false,
+        }
+    }
+}
+
+/// The fitted CoM offset b: the logged CoM minus the pendulum's CoM, support frame, m.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct ComOffset {
+    /// Sagittal, m.
+    pub x: Estimate,
+    /// Lateral, m.
+    pub y: Estimate,
+}
+
+/// Robust noise scales of the residuals (1.4826·MAD), per channel.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct NoiseScales {
+    /// m.
+    pub com_x: f64,
+    /// m/s.
+    pub com_vx: f64,
+    /// m.
+    pub com_y: f64,
+    /// m/s.
+    pub com_vy: f64,
+}
+
+/// The residuals of one channel over one step.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct ChannelResiduals {
+    /// Root mean square over all rows.
+    pub rms: f64,
+    /// Root mean square over the rows with a non-zero robust weight.
+    pub rms_inliers: f64,
+    /// Largest |residual|.
+    pub max_abs: f64,
+    /// Rows the robust weighting rejected (weight 0).
+    pub rejected: usize,
+    /// Every row's residual (observation − fitted pendulum), if asked for.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub samples: Option<Vec<f64>>,
+}
+
+/// One step of the fit.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct StepReport {
+    /// The log it comes from.
+    pub log: String,
+    /// First and last line of the step in that log.
+    pub lines: [u64; 2],
+    /// λ: +1 right, −1 left.
+    pub support: i8,
+    /// V̌ on the step's last row.
+    pub command: [f64; 3],
+    /// Time of the first and last row, s.
+    pub time: [f64; 2],
+    /// Rows used.
+    pub samples: usize,
+    /// True if the step entered the fit of α, δ, ω, σ.
+    pub used_for_reference: bool,
+    /// True if the step was left out of the shared fit of C and b as a whole: its
+    /// residuals, worst channel, were more than 5 χ² standard deviations above the
+    /// median step's (its CoM did not move like the pendulum about the ankle).
+    pub pendulum_outlier: bool,
+    /// The pendulum's state (x, ẋ, y, ẏ) at `t_ref`, relative to the pendulum base.
+    pub state_at_t_ref: [f64; 4],
+    /// The time of that state (the mean time of the step's rows), s.
+    pub t_ref: f64,
+    /// Residuals per channel: `com_x`, `com_vx`, `com_y`, `com_vy`.
+    pub residuals: [ChannelResiduals; 4],
+    /// The lateral apex distance of the step's orbit, m (if it has one).
+    pub apex: Option<f64>,
+    /// The estimated support-exchange instant at the end of the step, s.
+    pub exchange_time: Option<f64>,
+    /// The end-of-step state (x, ẋ, y, ẏ) relative to the pendulum base.
+    pub end_state: Option<[f64; 4]>,
+    /// λ·y_end − (δ + u(ω − δ)): the lateral exchange distance's residual, m.
+    pub lateral_exchange_residual: Option<f64>,
+    /// x_end − V̌_x·σ: the sagittal exchange location's residual, m.
+    pub sagittal_exchange_residual: Option<f64>,
+}
+
+/// How many usable steps a command had.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct CommandSummary {
+    /// V̌.
+    pub command: [f64; 3],
+    /// Steps used for α, δ, ω, σ.
+    pub usable_steps: usize,
+}
+
+/// Totals of the fit.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Summary {
+    /// The logs, in input order.
+    pub logs: Vec<String>,
+    /// Rows read.
+    pub rows: usize,
+    /// Steps fitted (complete runs of one support).
+    pub steps: usize,
+    /// Steps used for α (apex), δ/ω and σ (endpoints).
+    pub steps_used: [usize; 4],
+    /// Steps left out of the shared fit as a whole (`pendulum_outlier`).
+    pub steps_rejected: usize,
+    /// Residuals the robust weighting rejected (weight 0), all channels.
+    pub rejected: usize,
+    /// Residuals with a weight below 1.
+    pub downweighted: usize,
+    /// Robust reweighting passes.
+    pub irls_iterations: usize,
+    /// Residual evaluations of Levenberg–Marquardt, all passes.
+    pub lm_evaluations: usize,
+    /// s²: the variance of the standardised weighted residuals (≈ 1 for a good fit).
+    pub variance_factor: f64,
+    /// RMS residual per channel over the inliers: `com_x`, `com_vx`, `com_y`, `com_vy`.
+    pub rms_inliers: [f64; 4],
+}
+
+/// Everything the fit found. Serialised (serde) this is the JSON report: the
+/// top-level keys `C`, `alpha`, `delta`, `omega`, `sigma` are each
+/// `{"value": …, "std": …}` (std = 1σ standard uncertainty; units 1/s and m).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct FitReport {
+    /// C of ẍ = C²x, 1/s.
+    #[serde(rename = "C")]
+    pub c: Estimate,
+    /// α, lateral apex distance, m.
+    pub alpha: Estimate,
+    /// δ, minimal lateral support-exchange distance, m.
+    pub delta: Estimate,
+    /// ω, maximal lateral support-exchange distance (|V̌_y| = 1), m.
+    pub omega: Estimate,
+    /// σ, sagittal support-exchange displacement at V̌_x = 1, m.
+    pub sigma: Estimate,
+    /// The CoM offset b (logged CoM − pendulum CoM), m.
+    pub com_offset: ComOffset,
+    /// Units of the above.
+    pub units: Units,
+    /// Residual noise scales.
+    pub noise: NoiseScales,
+    /// Totals.
+    pub summary: Summary,
+    /// Usable steps per command.
+    pub commands: Vec<CommandSummary>,
+    /// The fitted pendulum's prediction of every step's end from its start
+    /// ([`predict`]); compare [`prediction_error`] with another C (e.g. the defaults').
+    pub prediction: PredictionError,
+    /// The realised footstep per unit amplitude, if the logs have the optional
+    /// `foot_x`, `foot_y` columns ([`realisation`]); `null` otherwise.
+    pub realised_footstep: Option<Realisation>,
+    /// Every step.
+    pub steps: Vec<StepReport>,
+}
+
+/// The units of the report's parameters.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Units {
+    /// "1/s".
+    #[serde(rename = "C")]
+    pub c: &'static str,
+    /// "m" (α, δ, ω, σ, the CoM offset).
+    pub lengths: &'static str,
+}
+
+/// Reads and fits the logs at `paths`.
+pub fn fit_files(paths: &[&Path], options: &FitOptions) -> Result<FitReport, FitError> {
+    let logs = paths
+        .iter()
+        .map(|p| read_log(p))
+        .collect::<Result<Vec<_>, _>>()?;
+    fit_logs(&logs, options)
+}
+
+fn channel_residuals(r: &[f64], w: &[f64], keep: bool) -> ChannelResiduals {
+    let n = r.len().max(1) as f64;
+    let rms = libm::sqrt(r.iter().map(|v| v * v).sum::<f64>() / n);
+    let inl: Vec<f64> = r
+        .iter()
+        .zip(w)
+        .filter(|(_, w)| **w > 0.0)
+        .map(|(v, _)| *v)
+        .collect();
+    let rms_inliers = libm::sqrt(inl.iter().map(|v| v * v).sum::<f64>() / inl.len().max(1) as f64);
+    ChannelResiduals {
+        rms,
+        rms_inliers,
+        max_abs: r.iter().fold(0.0, |m, v| m.max(v.abs())),
+        rejected: w.iter().filter(|w| **w <= 0.0).count(),
+        samples: keep.then(|| r.to_vec()),
+    }
+}
+
+/// Fits parsed logs (see the crate docs for the method).
+pub fn fit_logs(logs: &[Log], options: &FitOptions) -> Result<FitReport, FitError> {
+    if logs.is_empty() {
+        return Err(FitError::Empty {
+            at: Location::new("(no logs)", None, None),
+            what: "no log given",
+        });
+    }
+    let steps = segment::segment(logs, options);
+    let needed = 3;
+    if steps.len() < needed {
+        let log = &logs[0];
+        return Err(FitError::TooFewSteps {
+            at: Location::new(
+                &log.name,
+                log.samples.first().map(|s| s.line),
+                Some("support"),
+            ),
+            found: steps.len(),
+            needed,
+            what: "complete steps (runs of one support foot between two exchanges) in all logs"
+                .into(),
+        });
+    }
+    let commands = reference::check_steps_per_command(&steps, logs, options)?;
+    let data: Vec<pendulum::StepData> = steps
+        .iter()
+        .map(|s| pendulum::StepData::new(s, &logs[s.log]))
+        .collect();
+    let fit = pendulum::fit(&data, options)?;
+    let c = libm::exp(fit.shared[0]);
+    // A step left out of the shared fit gives no apex and no endpoint.
+    let mask = |mut ends: Vec<reference::StepEnd>| {
+        for (e, rejected) in ends.iter_mut().zip(&fit.step_rejected) {
+            if *rejected {
+                e.apex = None;
+                e.end = None;
+            }
+        }
+        ends
+    };
+    let ends = mask(reference::step_ends(c, &steps, &fit.starts, logs));
+    let values = reference::estimate(&steps, &ends)?;
+
+    // Propagate the covariance of (ln C, b_x, b_y) through α, δ, ω, σ.
+    let h = [1e-5, 1e-5, 1e-5];
+    let mut gradient = [[0.0f64; 3]; 4];
+    for j in 0..3 {
+        let eval = |sign: f64| -> Result<[f64; 4], FitError> {
+            let mut shared = fit.shared;
+            shared[j] += sign * h[j];
+            let starts = pendulum::solve_starts(
+                &data,
+                &shared,
+                &fit.weights,
+                &fit.scales,
+                options.velocity_delay,
+            );
+            let ends = mask(reference::step_ends(
+                libm::exp(shared[0]),
+                &steps,
+                &starts,
+                logs,
+            ));
+            Ok(reference::estimate(&steps, &ends)?.values)
+        };
+        let (plus, minus) = (eval(1.0)?, eval(-1.0)?);
+        for p in 0..4 {
+            gradient[p][j] = (plus[p] - minus[p]) / (2.0 * h[j]);
+        }
+    }
+    let cov: Matrix3<f64> = fit.covariance;
+    let estimate = |p: usize| {
+        let g = nalgebra::Vector3::from(gradient[p]);
+        let propagated = (g.transpose() * cov * g)[(0, 0)];
+        Estimate {
+            value: values.values[p],
+            std: libm::sqrt((values.variances[p] + propagated).max(0.0)),
+        }
+    };
+    let [alpha, delta, omega, sigma] = [estimate(0), estimate(1), estimate(2), estimate(3)];
+    let report_c = Estimate {
+        value: c,
+        std: c * libm::sqrt(cov[(0, 0)].max(0.0)),
+    };
+    let offset = |i: usize| Estimate {
+        value: fit.shared[i],
+        std: libm::sqrt(cov[(i, i)].max(0.0)),
+    };
+    let all = [
+        report_c.value,
+        report_c.std,
+        alpha.value,
+        alpha.std,
+        delta.value,
+        delta.std,
+        omega.value,
+        omega.std,
+        sigma.value,
+        sigma.std,
+    ];
+    if !all.iter().all(|v| v.is_finite()) {
+        return Err(FitError::Numerical(
+            "a fitted parameter is not finite".into(),
+        ));
+    }
+
+    let realised_footstep =
+        realisation::fit(&steps, logs, [sigma.value, delta.value, omega.value])?;
+    let step_reports: Vec<StepReport> = steps
+        .iter()
+        .enumerate()
+        .map(|(k, s)| {
+            let samples = &logs[s.log].samples;
+            let st = fit.starts[k];
+            let end = ends[k].end;
+            let used = reference::usable(s) && !fit.step_rejected[k];
+            let leading = s.command[1] != 0.0 && (s.command[1] > 0.0) == (s.support > 0);
+            let u = if leading { s.command[1].abs() } else { 0.0 };
+            StepReport {
+                log: logs[s.log].name.clone(),
+                lines: [samples[s.rows.start].line, samples[s.rows.end - 1].line],
+                support: s.support,
+                command: s.command,
+                time: [samples[s.rows.start].time, samples[s.rows.end - 1].time],
+                samples: s.rows.len(),
+                used_for_reference: used,
+                pendulum_outlier: fit.step_rejected[k],
+                state_at_t_ref: [st[0][0], st[0][1], st[1][0], st[1][1]],
+                t_ref: s.t_ref,
+                residuals: std::array::from_fn(|ch| {
+                    channel_residuals(
+                        &fit.residuals[k][ch],
+                        &fit.weights[k][ch],
+                        options.residual_samples,
+                    )
+                }),
+                apex: ends[k].apex,
+                exchange_time: end.map(|e| e.time),
+                end_state: end.map(|e| e.state),
+                lateral_exchange_residual: end.map(|e| {
+                    s.support as f64 * e.state[2] - (delta.value + u * (omega.value - delta.value))
+                }),
+                sagittal_exchange_residual: end.map(|e| e.state[0] - s.command[0] * sigma.value),
+            }
+        })
+        .collect();
+    let weights_flat = || {
+        fit.weights
+            .iter()
+            .flat_map(|w| w.iter().flat_map(|c| c.iter()))
+    };
+    let rms_inliers = std::array::from_fn(|ch| {
+        let (sum, n) = fit
+            .residuals
+            .iter()
+            .zip(&fit.weights)
+            .flat_map(|(r, w)| r[ch].iter().zip(&w[ch]))
+            .filter(|(_, w)| **w > 0.0)
+            .fold((0.0, 0usize), |(s, n), (r, _)| (s + r * r, n + 1));
+        libm::sqrt(sum / n.max(1) as f64)
+    });
+    let mut report = FitReport {
+        c: report_c,
+        alpha,
+        delta,
+        omega,
+        sigma,
+        com_offset: ComOffset {
+            x: offset(1),
+            y: offset(2),
+        },
+        units: Units {
+            c: "1/s",
+            lengths: "m",
+        },
+        noise: NoiseScales {
+            com_x: fit.scales[0],
+            com_vx: fit.scales[1],
+            com_y: fit.scales[2],
+            com_vy: fit.scales[3],
+        },
+        summary: Summary {
+            logs: logs.iter().map(|l| l.name.clone()).collect(),
+            rows: logs.iter().map(|l| l.samples.len()).sum(),
+            steps: steps.len(),
+            steps_used: values.counts,
+            steps_rejected: fit.step_rejected.iter().filter(|r| **r).count(),
+            rejected: weights_flat().filter(|w| **w <= 0.0).count(),
+            downweighted: weights_flat().filter(|w| **w < 1.0).count(),
+            irls_iterations: fit.irls_iterations,
+            lm_evaluations: fit.lm_evaluations,
+            variance_factor: fit.variance_factor,
+            rms_inliers,
+        },
+        commands: commands
+            .into_iter()
+            .map(|(command, usable_steps)| CommandSummary {
+                command,
+                usable_steps,
+            })
+            .collect(),
+        prediction: PredictionError {
+            pendulum_constant: c,
+            offset: [fit.shared[1], fit.shared[2]],
+            position_rmse: [0.0; 2],
+            velocity_rmse: [0.0; 2],
+            steps: 0,
+        },
+        realised_footstep,
+        steps: step_reports,
+    };
+    report.prediction = prediction_error(logs, &report, c, [fit.shared[1], fit.shared[2]]);
+    Ok(report)
+}
+
+/// The controller configuration with the fitted parameters: `base` with
+/// `footstep.pendulum_constant` = C, `footstep.lateral_apex_distance` = α,
+/// `footstep.min_lateral_exchange` = δ, `footstep.max_lateral_exchange` = ω,
+/// `footstep.sagittal_exchange` = σ and, if `correct_com_offset`,
+/// `estimation.com_offset_x/y` reduced by the fitted offset b (so that the estimated
+/// CoM lands on the pendulum's; `base` must then be the configuration the logs were
+/// recorded with). Every other parameter is `base`'s.
+pub fn fitted_config(
+    base: &capture_step_core::Config,
+    report: &FitReport,
+    correct_com_offset: bool,
+) -> capture_step_core::Config {
+    let mut config = *base;
+    let f = &mut config.footstep;
+    f.pendulum_constant = report.c.value as f32;
+    f.lateral_apex_distance = report.alpha.value as f32;
+    f.min_lateral_exchange = report.delta.value as f32;
+    f.max_lateral_exchange = report.omega.value as f32;
+    f.sagittal_exchange = report.sigma.value as f32;
+    if correct_com_offset {
+        let e = &mut config.estimation;
+        e.com_offset_x -= report.com_offset.x.value as f32;
+        e.com_offset_y -= report.com_offset.y.value as f32;
+    }
+    config
+}
+
+/// The configuration as TOML (the whole [`capture_step_core::Config`], as its serde
+/// derive reads it: sections `[footstep]`, `[motion]`, `[estimation]`, `[controller]`).
+pub fn config_toml(config: &capture_step_core::Config) -> Result<String, FitError> {
+    toml::to_string(config).map_err(|e| FitError::Output(e.to_string()))
+}
+
+/// Reads a configuration TOML as written by [`config_toml`].
+pub fn read_config_toml(path: &Path) -> Result<capture_step_core::Config, FitError> {
+    let text = std::fs::read_to_string(path).map_err(|source| FitError::Io {
+        file: path.display().to_string(),
+        source,
+    })?;
+    toml::from_str(&text).map_err(|e| FitError::Output(format!("{}: {e}", path.display())))
+}
+
+/// The report as pretty-printed JSON.
+pub fn report_json(report: &FitReport) -> Result<String, FitError> {
+    serde_json::to_string_pretty(report).map_err(|e| FitError::Output(e.to_string()))
+}
+
+/// What [`write_outputs`] writes.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct OutputOptions<'a> {
+    /// Correct `estimation.com_offset_x/y` by the fitted CoM offset.
+    pub correct_com_offset: bool,
+    /// Scale the swing gains by the realised footstep ([`scale_swing_gains`]).
+    pub scale_swing_gains: bool,
+    /// Write the configuration TOML here.
+    pub toml: Option<&'a Path>,
+    /// Write the JSON report here.
+    pub json: Option<&'a Path>,
+}
+
+/// What [`write_outputs`] produced.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Written {
+    /// The fitted configuration.
+    pub config: capture_step_core::Config,
+    /// Its validation (an invalid one is still written: the step limits and other
+    /// hand-set parameters of the base may not suit the fitted pendulum, and the error
+    /// names the parameter to adjust).
+    pub validation: Result<(), capture_step_core::ConfigError>,
+    /// The swing gains changed, one note each.
+    pub gain_changes: Vec<String>,
+}
+
+/// Writes the fitted configuration (TOML) and the report (JSON).
+pub fn write_outputs(
+    report: &FitReport,
+    base: &capture_step_core::Config,
+    options: &OutputOptions<'_>,
+) -> Result<Written, FitError> {
+    let mut config = fitted_config(base, report, options.correct_com_offset);
+    let gain_changes = match (&report.realised_footstep, options.scale_swing_gains) {
+        (Some(r), true) => scale_swing_gains(&mut config, r),
+        _ => Vec::new(),
+    };
+    let (toml_path, json_path) = (options.toml, options.json);
+    if let Some(path) = toml_path {
+        let text = format!(
+            "# Fitted by capture-step-fit from {}.\n# C = {:.5} ± {:.5} 1/s, alpha = {:.5} ± {:.5} m, delta = {:.5} ± {:.5} m,\n# omega = {:.5} ± {:.5} m, sigma = {:.5} ± {:.5} m.\n{}",
+            report.summary.logs.join(", "),
+            report.c.value,
+            report.c.std,
+            report.alpha.value,
+            report.alpha.std,
+            report.delta.value,
+            report.delta.std,
+            report.omega.value,
+            report.omega.std,
+            report.sigma.value,
+            report.sigma.std,
+            config_toml(&config)?
+        );
+        std::fs::write(path, text)
+            .map_err(|e| FitError::Output(format!("{}: {e}", path.display())))?;
+    }
+    if let Some(path) = json_path {
+        std::fs::write(path, report_json(report)?)
+            .map_err(|e| FitError::Output(format!("{}: {e}", path.display())))?;
+    }
+    let validation = config.validate();
+    Ok(Written {
+        config,
+        validation,
+        gain_changes,
+    })
+}

@@ -1,0 +1,91 @@
+//! The binary end to end, and the Fig. 5-style plot.
+
+mod common;
+
+use capture_step_core::footstep::FootstepConfig;
+use common::{Disturbance, write_logs};
+
+#[test]
+fn the_binary_writes_a_loadable_config_a_report_and_plots() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let cfg = FootstepConfig::default();
+    let logs = write_logs(
+        dir.path(),
+        "cli",
+        &cfg,
+        8.0,
+        &Disturbance::issue(5, [0.0, 0.0]),
+    );
+    let out = dir.path().join("fitted.toml");
+    let json = dir.path().join("fit.json");
+    let plots = dir.path().join("plots");
+    let status = std::process::Command::new(env!("CARGO_BIN_EXE_capture-step-fit"))
+        .args(logs.iter().map(|(p, _)| p.as_os_str()))
+        .arg("--out")
+        .arg(&out)
+        .arg("--json")
+        .arg(&json)
+        .arg("--plot")
+        .arg(&plots)
+        .status()
+        .expect("run the binary");
+    assert!(status.success(), "{status:?}");
+    let config: capture_step_core::Config =
+        toml::from_str(&std::fs::read_to_string(&out).expect("toml")).expect("a Config");
+    config.validate().expect("valid");
+    let c = config.footstep.pendulum_constant as f64;
+    assert!((c - cfg.pendulum_constant as f64).abs() < 0.02 * c);
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).expect("json")).expect("json");
+    assert!((report["C"]["value"].as_f64().expect("C") - c).abs() < 1e-5);
+    // One SVG per log, each with the fitted pendulum of every shown step drawn in the
+    // four panels.
+    for (path, _) in &logs {
+        let stem = path
+            .file_stem()
+            .expect("stem")
+            .to_string_lossy()
+            .to_string();
+        let svg = std::fs::read_to_string(plots.join(format!("{stem}.svg"))).expect("svg");
+        assert!(svg.starts_with("<svg"));
+        let shown = report["steps"]
+            .as_array()
+            .expect("steps")
+            .iter()
+            .filter(|s| s["log"].as_str() == path.to_str())
+            .filter(|s| {
+                let t = s["time"][0].as_f64().unwrap_or(f64::INFINITY);
+                let t0 = report["steps"]
+                    .as_array()
+                    .and_then(|a| a.iter().find(|x| x["log"].as_str() == path.to_str()))
+                    .and_then(|x| x["time"][0].as_f64())
+                    .unwrap_or(0.0);
+                t < t0 + 5.0
+            })
+            .count();
+        assert!(shown >= 8, "{shown} steps in 5 s");
+        let lines = svg.matches("<polyline").count();
+        assert!(lines >= 4 * shown, "{lines} polylines for {shown} steps");
+    }
+}
+
+#[test]
+fn the_binary_reports_a_bad_file_with_its_line_and_column() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let path = dir.path().join("bad.csv");
+    std::fs::write(
+        &path,
+        "time,com_x,com_vx,com_y,com_vy,support,cmd_x,cmd_y,cmd_yaw\n0,0,0,0.1,0.1,1,0,0,0\n0.01,0,0,nan,0.1,1,0,0,0\n",
+    )
+    .expect("write");
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_capture-step-fit"))
+        .arg(&path)
+        .output()
+        .expect("run the binary");
+    assert_eq!(output.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        err.contains("bad.csv") && err.contains("line 3") && err.contains("`com_y`"),
+        "{err}"
+    );
+}
