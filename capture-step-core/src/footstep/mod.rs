@@ -634,8 +634,9 @@ impl FootstepController {
                 self.measured_support = measured_support;
                 self.model_age = latency;
                 self.mismatch_time = 0.0;
+                // A step is taken to start now (the start of a walk, as in the paper).
                 let duration = reference::nominal_step_duration(&shape, &command, measured_support);
-                self.timer.restart(duration - latency);
+                self.timer.restart(duration);
                 exchanged = true;
             }
             Some(last) => {

@@ -238,24 +238,23 @@ impl Timeline {
         if !(from > to) {
             return crossed;
         }
-        // Ages of the periods' starts, oldest first.
+        // The newest `count` periods reach back to `from` (or all there are).
         let mut total = 0.0f32;
-        for i in 0..self.len {
-            if let Some(p) = self.nth_newest(i) {
+        let mut count = 0;
+        while count < self.len && total + AGE_EPSILON < from {
+            if let Some(p) = self.nth_newest(count) {
                 total += p.duration;
             }
+            count += 1;
         }
         let mut now = from;
         if now > total {
             let t = now - total.max(to);
-            *state = FramedState {
-                com: lipm::predict(pendulum_constant, &state.com, &Zmp::default(), t),
-                support: state.support,
-            };
+            state.com = free(pendulum_constant, &state.com, &Zmp::default(), t);
             now -= t;
         }
         let mut start_age = total;
-        for i in (0..self.len).rev() {
+        for i in (0..count).rev() {
             let Some(p) = self.nth_newest(i) else {
                 continue;
             };
@@ -272,29 +271,24 @@ impl Timeline {
                         if on_this_foot && e <= now + AGE_EPSILON && e >= stop - AGE_EPSILON =>
                     {
                         let before = (now - e).max(0.0);
-                        state.com = lipm::predict(pendulum_constant, &state.com, &p.zmp, before);
+                        state.com = free(pendulum_constant, &state.com, &p.zmp, before);
                         let landing = limits.landing(&state.com, &p.footstep, p.support);
                         state.com.x -= landing.x;
                         state.com.y -= landing.y;
                         state.support = p.support.other();
                         crossed = Some(landing);
                         let after = (now - before - stop).max(0.0);
-                        state.com =
-                            lipm::predict(pendulum_constant, &state.com, &Zmp::default(), after);
+                        state.com = free(pendulum_constant, &state.com, &Zmp::default(), after);
                     }
                     // The period's command acts on the foot it was computed for, and only
                     // until its exchange.
                     Some(e) if on_this_foot && e > now => {
-                        state.com = lipm::predict(
-                            pendulum_constant,
-                            &state.com,
-                            &Zmp::default(),
-                            now - stop,
-                        );
+                        state.com =
+                            free(pendulum_constant, &state.com, &Zmp::default(), now - stop);
                     }
                     _ => {
                         let z = if on_this_foot { p.zmp } else { Zmp::default() };
-                        state.com = lipm::predict(pendulum_constant, &state.com, &z, now - stop);
+                        state.com = free(pendulum_constant, &state.com, &z, now - stop);
                     }
                 }
                 now = stop;
@@ -305,5 +299,14 @@ impl Timeline {
             }
         }
         crossed
+    }
+}
+
+/// The LIPM over `t` seconds (Eq. 20), nothing for `t ≤ 0`.
+fn free(pendulum_constant: f32, com: &ComState, zmp: &Zmp, t: f32) -> ComState {
+    if t > 0.0 {
+        lipm::predict(pendulum_constant, com, zmp, t)
+    } else {
+        *com
     }
 }

@@ -264,7 +264,8 @@ pub fn generate_scheduled(
         rows_on_support += 1;
         let before = (sim.world.support_foot, sim.world.support.sign() as f64);
         let m = sim.measurement();
-        let mut wc = sim.walker.tick(&m);
+        let truth = sim.world.com_in_support_frame();
+        let mut wc = sim.walker.tick(&m, &truth);
         wc.footstep[0] *= footstep_scale[0];
         wc.footstep[1] *= footstep_scale[1];
         let report = sim.world.advance(&wc, sim.dt, None);
