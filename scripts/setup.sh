@@ -16,3 +16,11 @@ for component in rustfmt clippy; do
     rustup component add "${component}"
   fi
 done
+# MuJoCo for capture-step-sim: the shared library and headers from the official PyPI
+# wheel, unpacked into third_party/mujoco (idempotent; about 10 s the first time).
+if ! python3 -m pip --version >/dev/null 2>&1; then
+  if [ "$(id -u)" -eq 0 ] && command -v apt-get >/dev/null 2>&1; then
+    apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y python3-pip
+  fi
+fi
+bash "$(dirname "$0")/../capture-step-sim/setup-mujoco.sh" >/dev/null

@@ -10,6 +10,7 @@ echo "== cargo clippy (all targets, -D warnings)"
 cargo clippy --workspace --all-targets -- -D warnings
 echo "== cargo clippy with the optional features"
 cargo clippy -p capture-step-core --all-targets --features serde -- -D warnings
+cargo clippy -p capture-step-hal --all-targets --all-features -- -D warnings
 echo "== cargo test"
 cargo test --workspace
 echo "== golden trace: unoptimised and release builds give the stored bits"
@@ -20,6 +21,9 @@ RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps
 echo "== capture-step-core for thumbv7em-none-eabihf (no_std, no alloc)"
 cargo build -p capture-step-core --target thumbv7em-none-eabihf --release
 cargo build -p capture-step-core --target thumbv7em-none-eabihf --release --features defmt,serde
+echo "== capture-step-hal for thumbv7em-none-eabihf (no_std, no alloc)"
+cargo build -p capture-step-hal --target thumbv7em-none-eabihf --release
+cargo build -p capture-step-hal --target thumbv7em-none-eabihf --release --features defmt
 echo "== Cortex-M4F firmware (QEMU): fmt, clippy, instructions per tick, bit-identical trace"
 (cd examples/mcu-qemu && cargo fmt -- --check && cargo clippy --release -- -D warnings)
 # Gates the shipped build (opt-level 3): max ≤ 15,000 instructions per tick and the

@@ -47,14 +47,10 @@ pub struct ConfigError {
     pub reason: ConfigErrorReason,
 }
 
-impl fmt::Display for ConfigError {
+impl fmt::Display for ConfigErrorReason {
+    /// The reason in words, e.g. "must lie within [0.5, 20]".
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "invalid configuration parameter `{}` = {}: ",
-            self.parameter, self.value
-        )?;
-        match self.reason {
+        match *self {
             ConfigErrorReason::NotFinite => write!(f, "must be a finite number"),
             ConfigErrorReason::Subnormal => {
                 write!(f, "must be zero or a normal number (it is subnormal)")
@@ -68,6 +64,16 @@ impl fmt::Display for ConfigError {
             }
             ConfigErrorReason::Invalid(why) => write!(f, "{why}"),
         }
+    }
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "invalid configuration parameter `{}` = {}: {}",
+            self.parameter, self.value, self.reason
+        )
     }
 }
 

@@ -152,6 +152,26 @@ pub struct ControllerConfig {
     pub fall_recovery_time: f32,
     /// How long (s) IMU faults may last before footstep control falls back to open loop.
     pub imu_fault_timeout: f32,
+    /// Which event ends a step for footstep control (its support foot and Ť).
+    pub step_clock: StepClock,
+}
+
+/// Which event ends a step for footstep control (`docs/paper-notes.md`, "Latency and
+/// the support exchange").
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[non_exhaustive]
+pub enum StepClock {
+    /// The support foot state estimation measures (the paper): the exchange is taken
+    /// at the instant the delayed measurement describes, and the filter carries the
+    /// state from there to now. Right for compliant servos, whose foot lands well after
+    /// the motion phase switched legs.
+    #[default]
+    MeasuredSupport,
+    /// The motion generator's phase crossing: exact when the legs follow the phase
+    /// without lag (stiff servos; the pendulum world realises its steps this way).
+    MotionPhase,
 }
 
 impl Default for ControllerConfig {
@@ -168,6 +188,7 @@ impl Default for ControllerConfig {
             fall_recovery_tilt: 0.3,
             fall_recovery_time: 1.0,
             imu_fault_timeout: 0.2,
+            step_clock: StepClock::MeasuredSupport,
         }
     }
 }
@@ -465,10 +486,14 @@ impl Controller {
         let stepping = matches!(self.mode, Mode::Starting | Mode::Walking | Mode::Stopping);
         // The motion generator's crossing last tick is footstep control's clock for the
         // step: it happened `age` before the last tick, i.e. `age + dt` before this one.
-        let executed_exchange = self.executed_exchange.take().map(|e| Exchange {
-            support: e.support,
-            age: e.age + dt,
-        });
+        let executed_exchange = self
+            .executed_exchange
+            .take()
+            .filter(|_| limits.step_clock == StepClock::MotionPhase)
+            .map(|e| Exchange {
+                support: e.support,
+                age: e.age + dt,
+            });
         let out: FootstepOutput = self.footstep.update(&FootstepInput {
             command: self.command,
             measured: estimate.com,
@@ -580,12 +605,17 @@ impl Controller {
 /// The step time handed to the motion generator: footstep control's T, or 0 when the
 /// two disagree about the support foot.
 ///
-/// Footstep control's support foot λ follows the exchanges the motion generator
-/// executes (one clock for the step, see [`FootstepController`]), so the two agree
-/// except when the measured support foot showed an exchange before the motion phase
-/// crossed (the foot came down early): footstep control has moved on to the next
-/// step, and the motion generator finishes its half-cycle now (T = 0, at its maximum
-/// step frequency).
+/// T is the time left until the exchange that ends the step on footstep control's
+/// support foot λ; the motion phase implies its own support foot for the half-cycle it
+/// runs next (`upcoming_support`). Around an exchange the two can disagree for a few
+/// ticks: with the measured support foot as the step clock
+/// ([`StepClock::MeasuredSupport`]) after the phase has crossed and before the
+/// measurement shows the touchdown; with either clock when the measured foot came down
+/// before the phase crossed. T then refers to another step than the phase, and the
+/// half-cycle the phase runs is finished at once (T = 0, at the maximum step frequency)
+/// until they agree again. (Running the new half-cycle on its nominal duration instead
+/// was measured on the MuJoCo robot: in place, 8 seeds of 20 s, 0 survived against 6
+/// with T = 0; `docs/paper-notes.md`, C6.)
 ///
 /// In open loop (A = V̌, T = Ť) the phase always runs on its own clock, the nominal
 /// duration minus the time since it crossed.
@@ -657,35 +687,43 @@ fn ramp_command(current: Command, target: Command, c: &ControllerConfig, dt: f32
 mod tests {
     use super::*;
 
-    fn output(support: Side, step_time: f32, open_loop: bool) -> FootstepOutput {
+    fn output(support: Side, step_time: f32, since: f32, open_loop: bool) -> FootstepOutput {
         FootstepOutput {
             support,
             step_time,
             nominal_step_duration: 0.5,
+            nominal_step_time: 0.5 - since,
             open_loop,
             ..FootstepOutput::default()
         }
     }
 
     #[test]
-    fn motion_step_time_follows_footstep_control_or_finishes_the_half_cycle() {
+    fn motion_step_time_resynchronises_the_phase_with_footstep_control() {
         // Agreement: footstep control's T.
         assert_eq!(
-            motion_step_time(&output(Side::Left, 0.321, false), Side::Left, 0.1),
+            motion_step_time(&output(Side::Left, 0.321, 0.1, false), Side::Left, 0.1),
             0.321
         );
-        // The measured foot came down before the phase crossed: footstep control moved
-        // on to the next step, the phase finishes its half-cycle now.
+        // The foot came down early (footstep control switched 20 ms ago, the phase
+        // crossed 180 ms ago and still runs the old half-cycle): finish it now.
         assert_eq!(
-            motion_step_time(&output(Side::Left, 0.321, false), Side::Right, 0.18),
+            motion_step_time(&output(Side::Left, 0.321, 0.02, false), Side::Right, 0.18),
+            0.0
+        );
+        // The phase crossed 10 ms ago, footstep control has not seen the touchdown: the
+        // two disagree, the half-cycle is hurried until they agree.
+        assert_eq!(
+            motion_step_time(&output(Side::Left, 0.0, 0.45, false), Side::Right, 0.01),
             0.0
         );
         // Open loop: always the phase's own clock.
         assert!(
-            (motion_step_time(&output(Side::Left, 0.3, true), Side::Left, 0.2) - 0.3).abs() < 1e-6
+            (motion_step_time(&output(Side::Left, 0.3, 0.1, true), Side::Left, 0.2) - 0.3).abs()
+                < 1e-6
         );
         assert_eq!(
-            motion_step_time(&output(Side::Left, 0.3, true), Side::Left, 0.7),
+            motion_step_time(&output(Side::Left, 0.3, 0.1, true), Side::Left, 0.7),
             0.0
         );
     }

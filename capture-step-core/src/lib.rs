@@ -46,7 +46,7 @@ pub mod motion;
 pub use config::Config;
 pub use config_error::{ConfigError, ConfigErrorReason};
 pub use controller::{
-    Controller, ControllerConfig, Faults, JointTargets, Mode, Sensors, Telemetry,
+    Controller, ControllerConfig, Faults, JointTargets, Mode, Sensors, StepClock, Telemetry,
 };
 pub use estimation::ImuReading;
 pub use footstep::Command;

@@ -411,16 +411,7 @@ pub fn load_config(path: &Path) -> Result<Config, SimError> {
 
 /// A core [`ConfigError`](capture_step_core::ConfigError) as a [`SimError::Config`] naming `path`.
 pub fn config_error(path: &Path, e: &capture_step_core::ConfigError) -> SimError {
-    use capture_step_core::ConfigErrorReason as R;
-    let reason = match e.reason {
-        R::NotFinite => "must be a finite number".to_string(),
-        R::NotPositive => "must be greater than zero".to_string(),
-        R::Negative => "must not be negative".to_string(),
-        R::OutOfRange { min, max } => format!("must lie within [{min}, {max}]"),
-        R::MustExceed { other } => format!("must be greater than `{other}`"),
-        R::MustNotExceed { other } => format!("must not be greater than `{other}`"),
-        R::Invalid(why) => why.to_string(),
-    };
+    let reason = e.reason.to_string();
     SimError::Config {
         path: path.to_path_buf(),
         parameter: e.parameter,

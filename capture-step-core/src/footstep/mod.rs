@@ -14,7 +14,7 @@ pub mod balance;
 pub mod filter;
 pub mod lipm;
 pub mod reference;
-pub mod timeline;
+pub(crate) mod timeline;
 
 pub use balance::{
     Amplitude, BalanceOutput, Offset2, SagittalStepStrategy, StepTimeCase, ZmpBounds,
@@ -141,7 +141,7 @@ impl Default for FootstepConfig {
             max_step_width: 0.50,
             sagittal_step: SagittalStepStrategy::Symmetric,
             exchange_tolerance: 0.1,
-            measured_landing_weight: 0.5,
+            measured_landing_weight: 0.0,
             closed_loop: true,
         }
     }
@@ -477,7 +477,7 @@ pub struct FootstepInput {
 }
 
 /// Algorithm 6.1, once per control period, with its state: the predictive filter's
-/// model, the commanded past ([`timeline`]), the nominal step timer Ť, and the support
+/// model, the commanded past (the last 32 commanded periods), the nominal step timer Ť, and the support
 /// foot on footstep control's own clock.
 ///
 /// # Latency and the support exchange
@@ -1142,7 +1142,7 @@ mod tests {
             ),
             (
                 FootstepConfig {
-                    filter_min_blend: 0.1,
+                    filter_min_blend: 1.5,
                     ..base
                 },
                 "footstep.filter_min_blend",

@@ -5,10 +5,10 @@
 //! latency l with the ZMP commanded last. Around a support exchange that is not
 //! enough: the measurement still describes the old support foot for l seconds after
 //! the motion side has put the new one down, and in that window the commanded ZMP and
-//! footstep changed. The [`Timeline`] keeps, for each of the last [`CAPACITY`] control
+//! footstep changed. The `Timeline` keeps, for each of the last `CAPACITY` (32) control
 //! periods, the support foot it was commanded for, the ZMP offset Z that acted and, if
 //! the motion side executed a support exchange inside it, when and with which footstep
-//! S'. Integrating the LIPM along it (see [`Timeline::integrate`]) carries a state
+//! S'. Integrating the LIPM along it (`Timeline::integrate`) carries a state
 //! from any instant of that window to any later one, across exchanges, in the frame
 //! of the support foot at the end. The design is in `docs/paper-notes.md`, "Latency
 //! and the support exchange".
@@ -20,7 +20,7 @@ use crate::math;
 
 /// How many control periods the timeline remembers (at ρ = 10 ms, 0.32 s). The
 /// configured latency must fit inside it with room to spare (validated in
-/// [`FootstepConfig::validate`](super::FootstepConfig::validate)).
+/// `FootstepConfig::validate`).
 pub const CAPACITY: usize = 32;
 
 /// Rounding allowance on ages (sums of f32 durations), s.
@@ -235,7 +235,7 @@ impl Timeline {
         to: f32,
     ) -> Option<Offset2> {
         let mut crossed = None;
-        if !(from > to) {
+        if from.is_nan() || to.is_nan() || from <= to {
             return crossed;
         }
         // The newest `count` periods reach back to `from` (or all there are).

@@ -404,14 +404,14 @@ impl MotionConfig {
             check::range(min_name, *lo, -2.0 * PI, 2.0 * PI)?;
             check::range(max_name, *hi, -2.0 * PI, 2.0 * PI)?;
             check::exceeds(max_name, *hi, min_name, *lo)?;
-            if !(*q >= *lo) {
+            if q.is_nan() || *q < *lo {
                 return Err(check::invalid(
                     min_name,
                     *lo,
                     "lies above this joint's angle in the halt pose",
                 ));
             }
-            if !(*q <= *hi) {
+            if *q > *hi {
                 return Err(check::invalid(
                     max_name,
                     *hi,
