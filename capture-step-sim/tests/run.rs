@@ -55,7 +55,8 @@ fn survivors(command: [f32; 3]) -> Vec<(u64, f64)> {
 
 // The model is only marginally stable (README, "What does not work yet"): whether a run
 // falls depends on the sensor noise, so these tests count seeds instead of trusting one.
-// Measured with the shipped config: 4 of 5 in place, 3 of 5 at 0.3 forward.
+// Measured with the shipped config (after the core's latency redesign): 4 of 5 in place,
+// 4 of 5 at 0.3 forward.
 
 #[test]
 fn closed_loop_stepping_in_place_survives_twenty_seconds_for_most_seeds() {
