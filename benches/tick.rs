@@ -8,7 +8,8 @@
 //! - `footstep/update`: Footstep Control (Algorithm 6.1) alone.
 
 use capture_step::synthetic::{SyntheticRobot, TiltBump};
-use capture_step_core::footstep::{ComState, FootstepConfig, FootstepController, FootstepInput};
+use capture_step_core::footstep::{FootstepConfig, FootstepController, FootstepInput};
+use capture_step_core::types::ComState;
 use capture_step_core::{Command, Config, Controller, Side};
 use criterion::{BatchSize, Criterion, black_box, criterion_group, criterion_main};
 

@@ -10,8 +10,9 @@
 use capture_step::pendulum_world::experiment::{Direction, Experiment, PhaseRecord, Report};
 use capture_step::pendulum_world::plot;
 use capture_step::pendulum_world::walkers::{Sensor, ZmpRealisation};
-use capture_step_core::footstep::{Command, FootstepConfig, SagittalStepStrategy, ZmpBounds};
+use capture_step_core::footstep::{FootstepConfig, SagittalStepStrategy, ZmpBounds};
 use capture_step_core::joints::Side;
+use capture_step_core::types::Command;
 use clap::{Parser, ValueEnum};
 
 /// How the world realises the capture-step controller's ZMP.

@@ -2,7 +2,7 @@
 //! open/closed-loop switch, and every item of the bad-input policy.
 
 use capture_step::synthetic::{SyntheticRobot, TiltBump};
-use capture_step_core::estimation::ImuReading;
+use capture_step_core::types::ImuReading;
 use capture_step_core::{Command, Config, Controller, Faults, JointArray, JointId, Mode, Sensors};
 use proptest::prelude::*;
 

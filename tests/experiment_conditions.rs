@@ -7,8 +7,9 @@ use capture_step::pendulum_world::experiment::{
 };
 use capture_step::pendulum_world::walkers::{Measurement, Sensor, ZmpRealisation};
 use capture_step::pendulum_world::{Push, WorldLimits};
-use capture_step_core::footstep::{ComState, Command, FootstepConfig};
+use capture_step_core::footstep::FootstepConfig;
 use capture_step_core::joints::Side;
+use capture_step_core::types::{ComState, Command};
 
 fn truth(i: usize) -> Measurement {
     Measurement {

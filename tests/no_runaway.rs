@@ -22,9 +22,9 @@ use capture_step::pendulum_world::walkers::Sensor;
 use capture_step::pendulum_world::{Push, WorldLimits};
 use capture_step::synthetic::{SyntheticRobot, TiltBump};
 use capture_step_core::footstep::{
-    ComState, Command, FootstepConfig, FootstepInput, FootstepOutput, PLAUSIBLE_POSITION,
-    PLAUSIBLE_VELOCITY,
+    FootstepConfig, FootstepInput, FootstepOutput, PLAUSIBLE_POSITION, PLAUSIBLE_VELOCITY,
 };
+use capture_step_core::types::{ComState, Command};
 use capture_step_core::{Config, Controller, JointId, Mode, Side};
 use proptest::prelude::*;
 

@@ -4,7 +4,8 @@
 use capture_step::pendulum_world::WorldLimits;
 use capture_step::pendulum_world::experiment::{Simulation, WalkerKind};
 use capture_step::pendulum_world::walkers::Sensor;
-use capture_step_core::footstep::{Command, FootstepConfig, SagittalStepStrategy, reference};
+use capture_step_core::footstep::{FootstepConfig, SagittalStepStrategy, reference};
+use capture_step_core::types::Command;
 
 /// The larger of `worst` and `x`, NaN-propagating (`f32::max` would drop a NaN).
 fn nan_max(worst: f32, x: f32) -> f32 {

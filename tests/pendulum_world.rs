@@ -1,8 +1,8 @@
 //! The pendulum world itself: exact dynamics, events, limits and the fall criterion.
 
 use capture_step::pendulum_world::{PendulumWorld, Push, WorldCommand, WorldLimits};
-use capture_step_core::footstep::ComState;
 use capture_step_core::joints::Side;
+use capture_step_core::types::ComState;
 
 fn limits() -> WorldLimits {
     WorldLimits::reference()

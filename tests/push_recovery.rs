@@ -7,7 +7,8 @@ use capture_step::pendulum_world::experiment::{
 };
 use capture_step::pendulum_world::walkers::{Sensor, ZmpRealisation};
 use capture_step::pendulum_world::{Push, WorldLimits};
-use capture_step_core::footstep::{Command, FootstepConfig, SagittalStepStrategy};
+use capture_step_core::footstep::{FootstepConfig, SagittalStepStrategy};
+use capture_step_core::types::Command;
 
 fn config() -> FootstepConfig {
     FootstepConfig {

@@ -1,7 +1,6 @@
 //! The controller's configuration: every parameter, SI units, validated once.
 
 use crate::config_error::{ConfigError, check};
-use crate::controller::ControllerConfig;
 use crate::estimation::EstimationConfig;
 use crate::footstep::FootstepConfig;
 use crate::motion::MotionConfig;
@@ -68,6 +67,142 @@ impl Config {
                 "must allow the nominal step: at least 1/(2·τ_δ), τ_δ = acosh(footstep.min_lateral_exchange / footstep.lateral_apex_distance) / footstep.pendulum_constant",
             ));
         }
+        Ok(())
+    }
+}
+
+/// Parameters of the controller's own logic (the blocks have their own configs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct ControllerConfig {
+    /// Largest change of V̌_x per second while walking forward (V̌_x > 0, or starting
+    /// from 0 toward positive), speeding up or slowing down, 1/s.
+    pub forward_acceleration: f32,
+    /// Largest change of V̌_x per second while walking backward (V̌_x < 0, or starting
+    /// from 0 toward negative), 1/s.
+    pub backward_acceleration: f32,
+    /// Largest change of V̌_y per second, 1/s.
+    pub lateral_acceleration: f32,
+    /// Largest change of V̌_ψ per second, 1/s.
+    pub rotational_acceleration: f32,
+    /// The command vector is scaled down to at most this Euclidean norm, 1.
+    pub command_norm_limit: f32,
+    /// A command whose components are all below this is "about zero" (stopping), 1.
+    pub stop_threshold: f32,
+    /// Trunk tilt (rad, from vertical) beyond which the robot is fallen.
+    pub fall_tilt: f32,
+    /// Trunk tilt (rad) below which a fallen robot counts as upright again.
+    pub fall_recovery_tilt: f32,
+    /// How long (s) it must stay upright before `Fallen` returns to `Halt`.
+    pub fall_recovery_time: f32,
+    /// How long (s) IMU faults may last before footstep control falls back to open loop.
+    pub imu_fault_timeout: f32,
+    /// Which event ends a step for footstep control (its support foot and Ť).
+    pub step_clock: StepClock,
+}
+
+/// Which event ends a step for footstep control (`docs/paper-notes.md`, "Latency and
+/// the support exchange").
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[non_exhaustive]
+pub enum StepClock {
+    /// The support foot state estimation measures (the paper): the exchange is taken
+    /// at the instant the delayed measurement describes, and the filter carries the
+    /// state from there to now. Right for compliant servos, whose foot lands well after
+    /// the motion phase switched legs.
+    #[default]
+    MeasuredSupport,
+    /// The motion generator's phase crossing: exact when the legs follow the phase
+    /// without lag (stiff servos; the pendulum world realises its steps this way).
+    MotionPhase,
+}
+
+impl Default for ControllerConfig {
+    /// The reference robot's values (command acceleration limits, fall trigger 0.7 rad).
+    fn default() -> Self {
+        ControllerConfig {
+            forward_acceleration: 0.6,
+            backward_acceleration: 0.4,
+            lateral_acceleration: 0.6,
+            rotational_acceleration: 0.8,
+            command_norm_limit: 1.0,
+            stop_threshold: 0.02,
+            fall_tilt: 0.7,
+            fall_recovery_tilt: 0.3,
+            fall_recovery_time: 1.0,
+            imu_fault_timeout: 0.2,
+            step_clock: StepClock::MeasuredSupport,
+        }
+    }
+}
+
+impl ControllerConfig {
+    /// Checks every parameter; the error names the first offending one.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        // From 0 to full command in 100 s at the slowest, in 10 ms at the fastest.
+        let (slow, fast) = (0.01, 100.0);
+        check::range(
+            "controller.forward_acceleration",
+            self.forward_acceleration,
+            slow,
+            fast,
+        )?;
+        check::range(
+            "controller.backward_acceleration",
+            self.backward_acceleration,
+            slow,
+            fast,
+        )?;
+        check::range(
+            "controller.lateral_acceleration",
+            self.lateral_acceleration,
+            slow,
+            fast,
+        )?;
+        check::range(
+            "controller.rotational_acceleration",
+            self.rotational_acceleration,
+            slow,
+            fast,
+        )?;
+        // Up to the norm of (1, 1, 1).
+        check::range(
+            "controller.command_norm_limit",
+            self.command_norm_limit,
+            0.01,
+            1.75,
+        )?;
+        check::range("controller.stop_threshold", self.stop_threshold, 0.0, 0.5)?;
+        check::range("controller.fall_tilt", self.fall_tilt, 0.05, 1.5)?;
+        // Above about 1°: a real IMU never reads exactly upright, so a smaller threshold
+        // would make `Fallen` permanent.
+        check::range(
+            "controller.fall_recovery_tilt",
+            self.fall_recovery_tilt,
+            0.02,
+            1.5,
+        )?;
+        check::exceeds(
+            "controller.fall_tilt",
+            self.fall_tilt,
+            "controller.fall_recovery_tilt",
+            self.fall_recovery_tilt,
+        )?;
+        check::range(
+            "controller.fall_recovery_time",
+            self.fall_recovery_time,
+            0.0,
+            60.0,
+        )?;
+        check::range(
+            "controller.imu_fault_timeout",
+            self.imu_fault_timeout,
+            0.0,
+            10.0,
+        )?;
         Ok(())
     }
 }

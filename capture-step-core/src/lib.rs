@@ -38,16 +38,18 @@ pub mod config;
 pub mod config_error;
 pub mod controller;
 pub mod estimation;
+pub mod faults;
 pub mod footstep;
 pub mod joints;
 pub mod math;
 pub mod motion;
+pub mod telemetry;
+pub mod types;
 
-pub use config::Config;
+pub use config::{Config, ControllerConfig, StepClock};
 pub use config_error::{ConfigError, ConfigErrorReason};
-pub use controller::{
-    Controller, ControllerConfig, Faults, JointTargets, Mode, Sensors, StepClock, Telemetry,
-};
-pub use estimation::ImuReading;
-pub use footstep::Command;
+pub use controller::Controller;
+pub use faults::Faults;
 pub use joints::{JointArray, JointId, Side};
+pub use telemetry::Telemetry;
+pub use types::{Command, ImuReading, JointTargets, Mode, Sensors};

@@ -13,7 +13,7 @@
 //! realistic-looking data; it proves nothing about balance (that is the pendulum world's
 //! and the simulator's job).
 
-use capture_step_core::estimation::ImuReading;
+use capture_step_core::types::ImuReading;
 use capture_step_core::{JointArray, Sensors};
 
 /// Encoder resolution of the reference robot's servos, counts per revolution.

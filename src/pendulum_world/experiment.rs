@@ -16,10 +16,9 @@ use super::walkers::{
 };
 use super::{PendulumWorld, Push, TickReport, WorldLimits};
 use capture_step_core::ConfigError;
-use capture_step_core::footstep::{
-    Command, Exchange, FootstepConfig, SagittalStepStrategy, reference,
-};
+use capture_step_core::footstep::{Exchange, FootstepConfig, SagittalStepStrategy, reference};
 use capture_step_core::joints::Side;
+use capture_step_core::types::Command;
 
 /// A push direction.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

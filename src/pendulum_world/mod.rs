@@ -21,8 +21,8 @@ pub mod experiment;
 pub mod plot;
 pub mod walkers;
 
-use capture_step_core::footstep::ComState;
 use capture_step_core::joints::Side;
+use capture_step_core::types::ComState;
 
 /// A CoM further than this from the support foot (m) has fallen, whatever else holds.
 pub const FALL_DISTANCE: f64 = 1.5;

@@ -14,10 +14,11 @@
 use super::WorldCommand;
 use capture_step_core::ConfigError;
 use capture_step_core::footstep::{
-    self, ComState, Command, Exchange, FootstepConfig, FootstepController, FootstepInput,
-    FootstepOutput, Zmp, balance, lipm,
+    self, Exchange, FootstepConfig, FootstepController, FootstepInput, FootstepOutput, balance,
+    lipm,
 };
 use capture_step_core::joints::Side;
+use capture_step_core::types::{ComState, Command, Zmp};
 
 /// What the controller is told each tick: the CoM state and the support foot (as
 /// state estimation would report them, possibly delayed and noisy), and the support

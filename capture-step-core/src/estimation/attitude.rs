@@ -32,33 +32,11 @@
 use crate::config_error::{ConfigError, check};
 use crate::estimation::kinematics::Vec3;
 use crate::math;
+use crate::types::ImuReading;
 use core::ops::{Add, Sub};
 
 /// Standard gravity, m/s², the unit of the accelerometer plausibility band.
 pub const STANDARD_GRAVITY: f32 = 9.806_65;
-
-/// One tick's IMU data.
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-pub enum ImuReading {
-    /// Roll and pitch reported by the IMU, rad (convention in the module docs).
-    Attitude {
-        /// Trunk roll, rad.
-        roll: f32,
-        /// Trunk pitch, rad.
-        pitch: f32,
-    },
-    /// Raw inertial data.
-    Raw {
-        /// Angular velocity of the trunk, rad/s, trunk frame (x, y, z).
-        gyro: [f32; 3],
-        /// Specific force (reads +g upward at rest), m/s², trunk frame (x, y, z).
-        accel: [f32; 3],
-    },
-    /// No IMU data this tick.
-    Missing,
-}
 
 /// Which kind of [`ImuReading`] the robot delivers.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

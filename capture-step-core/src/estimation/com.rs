@@ -30,11 +30,6 @@ use crate::math;
 /// Largest supported velocity window, samples.
 pub const MAX_VELOCITY_WINDOW: usize = 8;
 
-/// The CoM state c = (c_x, ċ_x, c_y, ċ_y) of the paper (Sections 3 and 5.2): the
-/// ground projection of the tracked point (hip midpoint + CoM offset) in the footstep
-/// frame. The same type Footstep Control consumes.
-pub use crate::footstep::ComState;
-
 /// A horizontal frame in the ground plane of a tilted pose: origin and x-axis heading,
 /// expressed in the tilted frame `W` of [`crate::estimation::kinematics`].
 #[derive(Clone, Copy, Debug, PartialEq)]

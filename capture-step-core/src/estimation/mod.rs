@@ -34,12 +34,12 @@ pub mod com;
 pub mod kinematics;
 pub mod support;
 
-pub use attitude::{AttitudeConfig, AttitudeSource, ImuReading};
-pub use com::ComState;
+pub use attitude::{AttitudeConfig, AttitudeSource};
 
 use crate::config_error::{ConfigError, check};
 use crate::joints::{JointArray, Side};
 use crate::math;
+use crate::types::{ComState, ImuReading};
 use attitude::AttitudeEstimator;
 use com::{ComVelocityEstimator, FootstepFrame, MAX_VELOCITY_WINDOW};
 use kinematics::KinematicModel;

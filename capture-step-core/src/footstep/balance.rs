@@ -5,10 +5,11 @@
 //! Z, the step time T, the achievable end-of-step state c', the footstep S' and the
 //! swing amplitude A.
 
-use super::lipm::{self, Arrival, AxisState, ComState, Zmp};
-use super::reference::{self, Command, ReferenceShape};
+use super::lipm::{self, Arrival};
+use super::reference::{self, ReferenceShape};
 use crate::joints::Side;
 use crate::math;
+use crate::types::{Amplitude, AxisState, ComState, Command, Zmp};
 
 /// The rectangle the ZMP offset is bounded to (support-foot frame, m).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -86,20 +87,6 @@ pub enum StepTimeCase {
     Immediate,
     /// Fig. 10d: the CoM tips over the support foot; slow the stepping down.
     Tipping,
-}
-
-/// The swing amplitude A = (A_x, A_y, A_ψ) handed to the motion generator: sagittal,
-/// lateral and rotational step, in units of the command (1 = the nominal full step).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-pub struct Amplitude {
-    /// A_x, sagittal (drives leg pitch), 1.
-    pub x: f32,
-    /// A_y, lateral (drives leg roll), 1.
-    pub y: f32,
-    /// A_ψ, rotational (drives leg yaw), 1.
-    pub yaw: f32,
 }
 
 /// A planar offset (m): the footstep S' relative to the end-of-step CoM, or a foot

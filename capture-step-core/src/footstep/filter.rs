@@ -4,8 +4,9 @@
 //! - **mx**: a model state, advanced by the LIPM each tick and blended with rx;
 //! - **tx**: mx predicted by the latency l; this is what balance control sees.
 
-use super::lipm::{self, ComState, Zmp};
+use super::lipm;
 use crate::math;
+use crate::types::{ComState, Zmp};
 
 /// Parameters of the predictive filter.
 #[derive(Clone, Copy, Debug, PartialEq)]

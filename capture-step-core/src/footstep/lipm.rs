@@ -5,76 +5,7 @@
 //! paper's C, *not* its square (NimbRo's `cap_gait` stores C²; see `docs/paper-notes.md`).
 
 use crate::math;
-
-/// The CoM state of one axis relative to the pendulum base: position (m) and velocity (m/s).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub struct AxisState {
-    /// Position relative to the pendulum base, m.
-    pub position: f32,
-    /// Velocity, m/s.
-    pub velocity: f32,
-}
-
-/// The 2-D CoM state c = (c_x, ċ_x, c_y, ċ_y) in the support-foot frame
-/// (origin under the support ankle, x forward, y left, z up).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-pub struct ComState {
-    /// Sagittal position c_x, m.
-    pub x: f32,
-    /// Sagittal velocity ċ_x, m/s.
-    pub vx: f32,
-    /// Lateral position c_y, m.
-    pub y: f32,
-    /// Lateral velocity ċ_y, m/s.
-    pub vy: f32,
-}
-
-impl ComState {
-    /// True if all four components are finite.
-    pub fn is_finite(&self) -> bool {
-        self.x.is_finite() && self.vx.is_finite() && self.y.is_finite() && self.vy.is_finite()
-    }
-
-    /// The sagittal axis as an [`AxisState`].
-    pub fn sagittal(&self) -> AxisState {
-        AxisState {
-            position: self.x,
-            velocity: self.vx,
-        }
-    }
-
-    /// The lateral axis as an [`AxisState`].
-    pub fn lateral(&self) -> AxisState {
-        AxisState {
-            position: self.y,
-            velocity: self.vy,
-        }
-    }
-
-    /// Euclidean norm of the difference of two states over all four components
-    /// (metres and metres per second mixed, as in the paper's Eq. 26).
-    pub fn distance(&self, other: &ComState) -> f32 {
-        let dx = self.x - other.x;
-        let dvx = self.vx - other.vx;
-        let dy = self.y - other.y;
-        let dvy = self.vy - other.vy;
-        math::sqrt(dx * dx + dvx * dvx + dy * dy + dvy * dvy)
-    }
-}
-
-/// A ZMP offset Z = (Z_x, Z_y) from the support-foot origin, m.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-pub struct Zmp {
-    /// Sagittal offset Z_x, m.
-    pub x: f32,
-    /// Lateral offset Z_y, m.
-    pub y: f32,
-}
+use crate::types::{AxisState, ComState, Zmp};
 
 /// When a pendulum reaches a position or velocity: at a time, or never.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -16,15 +16,13 @@ pub mod lipm;
 pub mod reference;
 pub(crate) mod timeline;
 
-pub use balance::{
-    Amplitude, BalanceOutput, Offset2, SagittalStepStrategy, StepTimeCase, ZmpBounds,
-};
-pub use lipm::{Arrival, AxisState, ComState, Zmp};
-pub use reference::Command;
+pub use balance::{BalanceOutput, Offset2, SagittalStepStrategy, StepTimeCase, ZmpBounds};
+pub use lipm::Arrival;
 
 use crate::config_error::{ConfigError, check};
 use crate::joints::Side;
 use crate::math;
+use crate::types::{Amplitude, ComState, Command, Zmp};
 use balance::BalanceParams;
 use filter::{FilterParams, PredictiveFilter};
 use reference::{NominalStepTimer, ReferenceShape};
@@ -496,7 +494,8 @@ pub struct FootstepInput {
 /// the support exchange".
 ///
 /// ```
-/// use capture_step_core::footstep::{Command, ComState, FootstepConfig, FootstepController, FootstepInput};
+/// use capture_step_core::footstep::{FootstepConfig, FootstepController, FootstepInput};
+/// use capture_step_core::types::{ComState, Command};
 /// use capture_step_core::Side;
 ///
 /// let mut controller = FootstepController::new(&FootstepConfig::default())?;
@@ -946,6 +945,7 @@ fn clamp_measurement(m: &ComState) -> (ComState, bool) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::types::AxisState;
     use proptest::prelude::*;
 
     fn weird() -> impl Strategy<Value = f32> {

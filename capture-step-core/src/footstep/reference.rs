@@ -1,45 +1,8 @@
 //! Section 6.2: the reference trajectory (Eqs. 21–23) and the nominal step time.
 
-use super::lipm::ComState;
 use crate::joints::Side;
 use crate::math;
-
-/// The walking command V̌ = (V̌_x, V̌_y, V̌_ψ) ∈ [−1, 1]³ (sagittal, lateral, rotational),
-/// a fraction of the configured maximum step.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-pub struct Command {
-    /// Sagittal command V̌_x (forward positive), 1.
-    pub x: f32,
-    /// Lateral command V̌_y (left positive), 1.
-    pub y: f32,
-    /// Rotational command V̌_ψ (counter-clockwise positive), 1.
-    pub yaw: f32,
-}
-
-impl Command {
-    /// A command.
-    pub const fn new(x: f32, y: f32, yaw: f32) -> Self {
-        Command { x, y, yaw }
-    }
-
-    /// Each component clamped to [−1, 1]; NaN becomes 0 (stand still).
-    pub fn sanitized(self) -> Command {
-        let f = |v: f32| {
-            if v.is_nan() {
-                0.0
-            } else {
-                math::clamp(v, -1.0, 1.0)
-            }
-        };
-        Command {
-            x: f(self.x),
-            y: f(self.y),
-            yaw: f(self.yaw),
-        }
-    }
-}
+use crate::types::{ComState, Command};
 
 /// The pendulum and reference-trajectory parameters (Fig. 7), SI units.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -172,8 +135,9 @@ impl NominalStepTimer {
 
 #[cfg(test)]
 mod tests {
-    use super::super::lipm::{self, AxisState};
+    use super::super::lipm;
     use super::*;
+    use crate::types::AxisState;
 
     fn shape() -> ReferenceShape {
         ReferenceShape {

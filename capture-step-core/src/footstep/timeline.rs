@@ -14,9 +14,10 @@
 //! and the support exchange".
 
 use super::balance::Offset2;
-use super::lipm::{self, ComState, Zmp};
+use super::lipm;
 use crate::joints::Side;
 use crate::math;
+use crate::types::{ComState, Zmp};
 
 /// How many control periods the timeline remembers (at ρ = 10 ms, 0.32 s). The
 /// configured latency must fit inside it with room to spare (validated in

@@ -9,8 +9,9 @@
 use capture_step::pendulum_world::WorldLimits;
 use capture_step::pendulum_world::experiment::{Simulation, WalkerKind};
 use capture_step::pendulum_world::walkers::{OpenLoopWalker, Sensor, Walker};
-use capture_step_core::footstep::{Command, FootstepConfig};
+use capture_step_core::footstep::FootstepConfig;
 use capture_step_core::joints::Side;
+use capture_step_core::types::Command;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};

@@ -1,0 +1,190 @@
+//! The shared vocabulary of the controller: what goes in, what comes out, and the
+//! states and commands every stage speaks of. At the bottom of the house: it depends
+//! only on the joint set and the math helpers.
+
+use crate::joints::JointArray;
+use crate::math;
+
+/// The CoM state of one axis relative to the pendulum base: position (m) and velocity (m/s).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct AxisState {
+    /// Position relative to the pendulum base, m.
+    pub position: f32,
+    /// Velocity, m/s.
+    pub velocity: f32,
+}
+
+/// The 2-D CoM state c = (c_x, ċ_x, c_y, ċ_y) in the support-foot frame (origin under
+/// the support ankle, x forward, y left, z up): for state estimation (Section 5.2) the
+/// ground projection of the tracked point (hip midpoint + CoM offset) in the footstep
+/// frame, for footstep control the pendulum's state.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct ComState {
+    /// Sagittal position c_x, m.
+    pub x: f32,
+    /// Sagittal velocity ċ_x, m/s.
+    pub vx: f32,
+    /// Lateral position c_y, m.
+    pub y: f32,
+    /// Lateral velocity ċ_y, m/s.
+    pub vy: f32,
+}
+
+impl ComState {
+    /// True if all four components are finite.
+    pub fn is_finite(&self) -> bool {
+        self.x.is_finite() && self.vx.is_finite() && self.y.is_finite() && self.vy.is_finite()
+    }
+
+    /// The sagittal axis as an [`AxisState`].
+    pub fn sagittal(&self) -> AxisState {
+        AxisState {
+            position: self.x,
+            velocity: self.vx,
+        }
+    }
+
+    /// The lateral axis as an [`AxisState`].
+    pub fn lateral(&self) -> AxisState {
+        AxisState {
+            position: self.y,
+            velocity: self.vy,
+        }
+    }
+
+    /// Euclidean norm of the difference of two states over all four components
+    /// (metres and metres per second mixed, as in the paper's Eq. 26).
+    pub fn distance(&self, other: &ComState) -> f32 {
+        let dx = self.x - other.x;
+        let dvx = self.vx - other.vx;
+        let dy = self.y - other.y;
+        let dvy = self.vy - other.vy;
+        math::sqrt(dx * dx + dvx * dvx + dy * dy + dvy * dvy)
+    }
+}
+
+/// A ZMP offset Z = (Z_x, Z_y) from the support-foot origin, m.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct Zmp {
+    /// Sagittal offset Z_x, m.
+    pub x: f32,
+    /// Lateral offset Z_y, m.
+    pub y: f32,
+}
+
+/// The walking command V̌ = (V̌_x, V̌_y, V̌_ψ) ∈ [−1, 1]³ (sagittal, lateral, rotational),
+/// a fraction of the configured maximum step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct Command {
+    /// Sagittal command V̌_x (forward positive), 1.
+    pub x: f32,
+    /// Lateral command V̌_y (left positive), 1.
+    pub y: f32,
+    /// Rotational command V̌_ψ (counter-clockwise positive), 1.
+    pub yaw: f32,
+}
+
+impl Command {
+    /// A command.
+    pub const fn new(x: f32, y: f32, yaw: f32) -> Self {
+        Command { x, y, yaw }
+    }
+
+    /// Each component clamped to [−1, 1]; NaN becomes 0 (stand still).
+    pub fn sanitized(self) -> Command {
+        let f = |v: f32| {
+            if v.is_nan() {
+                0.0
+            } else {
+                math::clamp(v, -1.0, 1.0)
+            }
+        };
+        Command {
+            x: f(self.x),
+            y: f(self.y),
+            yaw: f(self.yaw),
+        }
+    }
+}
+
+/// The swing amplitude A = (A_x, A_y, A_ψ) handed to the motion generator: sagittal,
+/// lateral and rotational step, in units of the command (1 = the nominal full step).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct Amplitude {
+    /// A_x, sagittal (drives leg pitch), 1.
+    pub x: f32,
+    /// A_y, lateral (drives leg roll), 1.
+    pub y: f32,
+    /// A_ψ, rotational (drives leg yaw), 1.
+    pub yaw: f32,
+}
+
+/// One tick's IMU data.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum ImuReading {
+    /// Roll and pitch reported by the IMU, rad (convention in the module docs).
+    Attitude {
+        /// Trunk roll, rad.
+        roll: f32,
+        /// Trunk pitch, rad.
+        pitch: f32,
+    },
+    /// Raw inertial data.
+    Raw {
+        /// Angular velocity of the trunk, rad/s, trunk frame (x, y, z).
+        gyro: [f32; 3],
+        /// Specific force (reads +g upward at rest), m/s², trunk frame (x, y, z).
+        accel: [f32; 3],
+    },
+    /// No IMU data this tick.
+    Missing,
+}
+
+/// What the robot reports each control cycle.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct Sensors {
+    /// Measured joint angles q̂, rad, in the conventions of [`crate::joints`].
+    pub joint_angles: JointArray<f32>,
+    /// The IMU's reading this cycle.
+    pub imu: ImuReading,
+    /// Time since the previous tick, s (nominally the control period). State estimation
+    /// and the motion phase use it; footstep control assumes the configured period ρ
+    /// (`footstep.control_period`), so jitter is tolerated but a different loop rate
+    /// needs ρ configured to match.
+    pub dt: f32,
+}
+
+/// Joint position targets q, rad: finite and within the configured joint limits.
+pub type JointTargets = JointArray<f32>;
+
+/// The controller's mode.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum Mode {
+    /// Standing in the halt pose.
+    #[default]
+    Halt,
+    /// Blending from the halt pose into stepping in place.
+    Starting,
+    /// Walking: the command is followed, capture steps (or the open loop) active.
+    Walking,
+    /// Blending from stepping back to the halt pose (entered from `Walking` at a support
+    /// exchange, or from `Starting` at once when walking is no longer requested).
+    Stopping,
+    /// The trunk tilted beyond the fall threshold: no stepping, halt pose.
+    Fallen,
+}
