@@ -63,7 +63,7 @@ impl Side {
 }
 
 macro_rules! joints {
-    ($( $(#[$doc:meta])* $name:ident = $idx:expr ),* $(,)?) => {
+    ($( $(#[$doc:meta])* $name:ident = $idx:expr, $text:literal ),* $(,)?) => {
         /// One joint of the generic humanoid chain (Fig. 4).
         #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
         #[cfg_attr(feature = "defmt", derive(defmt::Format))]
@@ -77,10 +77,12 @@ macro_rules! joints {
             /// Every joint, in index order.
             pub const ALL: [JointId; JOINT_COUNT] = [ $( JointId::$name, )* ];
 
-            /// A stable, human-readable name (`"left_hip_yaw"` …).
+            /// The joint's stable name, snake case (`"left_hip_yaw"`, …, `"head_pitch"`):
+            /// what [`Display`](core::fmt::Display) prints and
+            /// [`FromStr`](core::str::FromStr) parses.
             pub const fn name(self) -> &'static str {
                 match self {
-                    $( JointId::$name => stringify!($name), )*
+                    $( JointId::$name => $text, )*
                 }
             }
         }
@@ -92,45 +94,121 @@ pub const JOINT_COUNT: usize = 20;
 
 joints! {
     /// Left hip yaw (about z).
-    LeftHipYaw = 0,
+    LeftHipYaw = 0, "left_hip_yaw",
     /// Left hip roll (about x).
-    LeftHipRoll = 1,
+    LeftHipRoll = 1, "left_hip_roll",
     /// Left hip pitch (about y).
-    LeftHipPitch = 2,
+    LeftHipPitch = 2, "left_hip_pitch",
     /// Left knee (pitch, about y).
-    LeftKnee = 3,
+    LeftKnee = 3, "left_knee",
     /// Left ankle pitch (about y).
-    LeftAnklePitch = 4,
+    LeftAnklePitch = 4, "left_ankle_pitch",
     /// Left ankle roll (about x).
-    LeftAnkleRoll = 5,
+    LeftAnkleRoll = 5, "left_ankle_roll",
     /// Right hip yaw.
-    RightHipYaw = 6,
+    RightHipYaw = 6, "right_hip_yaw",
     /// Right hip roll.
-    RightHipRoll = 7,
+    RightHipRoll = 7, "right_hip_roll",
     /// Right hip pitch.
-    RightHipPitch = 8,
+    RightHipPitch = 8, "right_hip_pitch",
     /// Right knee.
-    RightKnee = 9,
+    RightKnee = 9, "right_knee",
     /// Right ankle pitch.
-    RightAnklePitch = 10,
+    RightAnklePitch = 10, "right_ankle_pitch",
     /// Right ankle roll.
-    RightAnkleRoll = 11,
+    RightAnkleRoll = 11, "right_ankle_roll",
     /// Left shoulder pitch (about y).
-    LeftShoulderPitch = 12,
+    LeftShoulderPitch = 12, "left_shoulder_pitch",
     /// Left shoulder roll (about x).
-    LeftShoulderRoll = 13,
+    LeftShoulderRoll = 13, "left_shoulder_roll",
     /// Left elbow (pitch, about y).
-    LeftElbow = 14,
+    LeftElbow = 14, "left_elbow",
     /// Right shoulder pitch.
-    RightShoulderPitch = 15,
+    RightShoulderPitch = 15, "right_shoulder_pitch",
     /// Right shoulder roll.
-    RightShoulderRoll = 16,
+    RightShoulderRoll = 16, "right_shoulder_roll",
     /// Right elbow.
-    RightElbow = 17,
+    RightElbow = 17, "right_elbow",
     /// Head yaw (about z).
-    HeadYaw = 18,
+    HeadYaw = 18, "head_yaw",
     /// Head pitch (about y).
-    HeadPitch = 19,
+    HeadPitch = 19, "head_pitch",
+}
+
+impl core::fmt::Display for JointId {
+    /// The snake-case name, e.g. `left_hip_yaw`.
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A string that names no joint (see [`JointId::name`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct UnknownJoint;
+
+impl core::fmt::Display for UnknownJoint {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str("not a joint name (left_hip_yaw … head_pitch)")
+    }
+}
+
+impl core::error::Error for UnknownJoint {}
+
+impl core::str::FromStr for JointId {
+    type Err = UnknownJoint;
+
+    /// Parses the snake-case name that [`JointId::name`] gives.
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        JointId::ALL
+            .into_iter()
+            .find(|j| j.name() == s)
+            .ok_or(UnknownJoint)
+    }
+}
+
+/// How a hardware joint's angle maps onto the generic joint of [`JointId`]:
+/// `hardware = sign · generic + offset` (rad). The HAL and the simulator both map
+/// through it, so a robot whose servos are mounted otherwise than the conventions of
+/// this module needs only these two numbers per joint.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct JointCalibration {
+    /// +1 if the hardware turns the same way as the generic joint, −1 if the opposite
+    /// (any other value is invalid and maps to NaN).
+    pub sign: f32,
+    /// Hardware angle at the generic zero, rad.
+    pub offset: f32,
+}
+
+impl Default for JointCalibration {
+    /// The identity: same sense, no offset.
+    fn default() -> Self {
+        JointCalibration {
+            sign: 1.0,
+            offset: 0.0,
+        }
+    }
+}
+
+impl JointCalibration {
+    /// The hardware angle (rad) for a generic angle (rad).
+    pub fn to_hardware(&self, generic: f32) -> f32 {
+        self.sign * generic + self.offset
+    }
+
+    /// The generic angle (rad) for a hardware angle (rad); a sign other than ±1 gives
+    /// NaN, which state estimation treats as an invalid joint.
+    pub fn to_generic(&self, hardware: f32) -> f32 {
+        if self.sign == 1.0 {
+            hardware - self.offset
+        } else if self.sign == -1.0 {
+            self.offset - hardware
+        } else {
+            f32::NAN
+        }
+    }
 }
 
 impl JointId {
@@ -303,6 +381,44 @@ impl JointArray<f32> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn joint_names_are_snake_case_and_parse_back() {
+        assert_eq!(JointId::LeftHipYaw.name(), "left_hip_yaw");
+        assert_eq!(JointId::RightAnklePitch.name(), "right_ankle_pitch");
+        assert_eq!(JointId::HeadPitch.name(), "head_pitch");
+        for j in JointId::ALL {
+            let text = test_std::format!("{j}");
+            assert_eq!(text, j.name());
+            assert!(
+                text.chars().all(|c| c.is_ascii_lowercase() || c == '_'),
+                "{text}"
+            );
+            assert_eq!(text.parse::<JointId>(), Ok(j));
+        }
+        assert_eq!("LeftHipYaw".parse::<JointId>(), Err(UnknownJoint));
+        assert_eq!("neck_yaw".parse::<JointId>(), Err(UnknownJoint));
+    }
+
+    #[test]
+    fn calibration_maps_both_ways() {
+        let identity = JointCalibration::default();
+        assert_eq!(identity.to_hardware(0.3), 0.3);
+        let c = JointCalibration {
+            sign: -1.0,
+            offset: 0.25,
+        };
+        for q in [-1.5f32, -0.1, 0.0, 0.7, 3.0] {
+            let hw = c.to_hardware(q);
+            assert!((hw - (0.25 - q)).abs() < 1e-6);
+            assert!((c.to_generic(hw) - q).abs() < 1e-6);
+        }
+        let bad = JointCalibration {
+            sign: 0.0,
+            offset: 0.0,
+        };
+        assert!(bad.to_generic(0.1).is_nan());
+    }
 
     #[test]
     fn indices_are_dense_and_names_unique() {

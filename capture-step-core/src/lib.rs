@@ -50,6 +50,6 @@ pub use config::{Config, ControllerConfig, StepClock};
 pub use config_error::{ConfigError, ConfigErrorReason};
 pub use controller::Controller;
 pub use faults::Faults;
-pub use joints::{JointArray, JointId, Side};
+pub use joints::{JointArray, JointCalibration, JointId, Side};
 pub use telemetry::Telemetry;
 pub use types::{Command, ImuReading, JointTargets, Mode, Sensors};

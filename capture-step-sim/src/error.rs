@@ -35,7 +35,7 @@ pub enum SimError {
     Field {
         /// The file with the offending field.
         path: PathBuf,
-        /// The field, as a TOML path (`joints.LeftKnee.mjcf`).
+        /// The field, as a TOML path (`joints.left_knee.mjcf`).
         field: String,
         /// What is wrong.
         message: String,

@@ -126,7 +126,7 @@ impl LogRow {
         .collect();
         for prefix in ["target", "measured", "true"] {
             for j in JointId::ALL {
-                h.push(format!("{prefix}_{}", snake(j.name())));
+                h.push(format!("{prefix}_{}", j.name()));
             }
         }
         h
@@ -242,22 +242,6 @@ fn mode_name(mode: Mode) -> &'static str {
     }
 }
 
-/// `LeftHipYaw` → `left_hip_yaw`.
-fn snake(name: &str) -> String {
-    let mut out = String::with_capacity(name.len() + 4);
-    for (i, ch) in name.chars().enumerate() {
-        if ch.is_ascii_uppercase() {
-            if i > 0 {
-                out.push('_');
-            }
-            out.push(ch.to_ascii_lowercase());
-        } else {
-            out.push(ch);
-        }
-    }
-    out
-}
-
 /// Writes `rows` as CSV to `path`.
 pub fn write_csv(path: &Path, rows: &[LogRow]) -> Result<(), SimError> {
     let io = |e: csv::Error| SimError::Io {
@@ -290,7 +274,6 @@ mod tests {
                 "cmd_yaw"
             ]
         );
-        assert_eq!(snake("LeftHipYaw"), "left_hip_yaw");
         assert!(h.contains(&"true_right_ankle_roll".to_string()));
     }
 

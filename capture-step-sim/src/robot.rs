@@ -11,7 +11,7 @@
 //! accelerometer_sensor = "imu_accel"  # MJCF <accelerometer> on the trunk
 //!
 //! [joints]   # one entry per generic joint (capture_step_core::JointId), all 20
-//! LeftHipYaw = { mjcf = "left_hip_yaw", sign = 1, offset = 0.0 }
+//! left_hip_yaw = { mjcf = "left_hip_yaw", sign = 1, offset = 0.0 }
 //! # …
 //!
 //! [sensors]  # optional: overrides of crate::sensors::SensorConfig

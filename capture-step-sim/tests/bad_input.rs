@@ -23,7 +23,7 @@ fn a_joint_map_naming_a_missing_mjcf_joint_names_the_file_and_the_field() {
     });
     assert!(matches!(err, SimError::Field { .. }), "{err:?}");
     assert!(text.contains("joints.toml"), "{text}");
-    assert!(text.contains("joints.LeftKnee.mjcf"), "{text}");
+    assert!(text.contains("joints.left_knee.mjcf"), "{text}");
     assert!(text.contains("left_knee_typo"), "{text}");
 }
 
@@ -32,7 +32,7 @@ fn a_joint_map_without_a_joint_names_it() {
     let (_, text) = load_error(|name, t| {
         if name == "joints.toml" {
             t.lines()
-                .filter(|l| !l.starts_with("HeadPitch"))
+                .filter(|l| !l.starts_with("head_pitch"))
                 .collect::<Vec<_>>()
                 .join("\n")
         } else {
@@ -40,7 +40,7 @@ fn a_joint_map_without_a_joint_names_it() {
         }
     });
     assert!(
-        text.contains("joints.toml") && text.contains("joints.HeadPitch"),
+        text.contains("joints.toml") && text.contains("joints.head_pitch"),
         "{text}"
     );
 }
@@ -57,15 +57,15 @@ fn a_bad_sign_or_an_unknown_joint_is_rejected() {
             t
         }
     });
-    assert!(text.contains("joints.RightElbow.sign"), "{text}");
+    assert!(text.contains("joints.right_elbow.sign"), "{text}");
     let (_, text) = load_error(|name, t| {
         if name == "joints.toml" {
-            t.replace("HeadYaw =", "NeckYaw =")
+            t.replace("head_yaw =", "neck_yaw =")
         } else {
             t
         }
     });
-    assert!(text.contains("joints.NeckYaw"), "{text}");
+    assert!(text.contains("joints.neck_yaw"), "{text}");
 }
 
 #[test]
