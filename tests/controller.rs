@@ -341,6 +341,37 @@ fn walking_rig() -> Rig {
 }
 
 #[test]
+fn a_stale_joint_is_ignored_flagged_and_recovered_from() {
+    // A servo that did not answer: its angle is marked stale, and whatever the array
+    // holds there (here a plausible but wrong 0.9 rad) must not reach the estimate.
+    let mut rig = walking_rig();
+    let mut twin = walking_rig();
+    let knee = JointId::LeftKnee;
+    for _ in 0..20 {
+        let t = rig.tick_with(|s| {
+            s.joint_angles[knee] = 0.9;
+            s.joint_valid[knee] = false;
+        });
+        let t_twin = twin.tick_with(|s| {
+            s.joint_valid[knee] = false;
+        });
+        let faults = rig.controller.telemetry().faults;
+        assert!(faults.contains(Faults::JOINT_STALE), "{faults:?}");
+        assert!(!faults.contains(Faults::JOINT_ANGLE_INVALID));
+        // The stale value is ignored: the same output as with the true value stale.
+        assert_eq!(t, t_twin);
+    }
+    rig.tick();
+    assert!(
+        !rig.controller
+            .telemetry()
+            .faults
+            .contains(Faults::JOINT_STALE)
+    );
+    assert_eq!(rig.controller.mode(), Mode::Walking);
+}
+
+#[test]
 fn invalid_joint_angles_are_replaced_flagged_and_recovered_from() {
     let mut rig = walking_rig();
     for (i, bad) in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY, 1e30, 7.0, -4.0]

@@ -15,6 +15,7 @@
 //! | input | what happens | flag |
 //! |---|---|---|
 //! | a joint angle NaN, ±inf or beyond ±`joint_angle_limit` | state estimation uses that joint's last good value (0 if none) | `JOINT_ANGLE_INVALID` |
+//! | a joint marked stale in `Sensors::joint_valid` (its servo did not answer) | its angle is ignored, the last good value used | `JOINT_STALE` |
 //! | IMU missing, non-finite, absurd, or repeating the same bits for `stale_tick_limit` ticks (1 s) | the attitude holds (or coasts on the gyro); after `imu_fault_timeout` footstep control falls back to the open-loop gait (A = V̌, T = Ť), which needs no CoM state | `IMU_*`, `OPEN_LOOP_FALLBACK` |
 //!
 //! A simulator that reports a perfectly constant attitude trips `IMU_STALE` after a
@@ -56,6 +57,7 @@ use crate::types::{Command, JointTargets, Mode, Sensors};
 ///         joint_angles: measured,
 ///         imu: ImuReading::Attitude { roll: wobble, pitch: -wobble },
 ///         dt: 0.01,
+///         joint_valid: JointArray::splat(true),
 ///     };
 ///     let targets = controller.tick(&sensors);
 ///     assert!(targets.0.iter().all(|q| q.is_finite()));
@@ -156,6 +158,7 @@ impl Controller {
                 joint_angles: &sensors.joint_angles,
                 imu: sensors.imu,
                 dt: sensors.dt,
+                joint_valid: &sensors.joint_valid,
             },
         );
         let ef = estimate.faults;
@@ -164,6 +167,7 @@ impl Controller {
             Faults::JOINT_ANGLE_INVALID,
             ef.contains(E::JOINT_ANGLE_INVALID),
         );
+        faults.set_if(Faults::JOINT_STALE, ef.contains(E::JOINT_STALE));
         faults.set_if(Faults::IMU_INVALID, ef.contains(E::IMU_INVALID));
         faults.set_if(Faults::IMU_STALE, ef.contains(E::IMU_STALE));
         faults.set_if(Faults::IMU_MISSING, ef.contains(E::IMU_MISSING));

@@ -29,6 +29,9 @@ impl Faults {
     pub const FALLEN: Faults = Faults(1 << 8);
     /// Footstep control fell back to the open-loop gait because of IMU faults.
     pub const OPEN_LOOP_FALLBACK: Faults = Faults(1 << 9);
+    /// A joint angle was marked stale in [`Sensors::joint_valid`](crate::Sensors) (its
+    /// servo did not answer) and its last good value was used.
+    pub const JOINT_STALE: Faults = Faults(1 << 10);
 
     /// True if every flag of `other` is set.
     pub const fn contains(self, other: Faults) -> bool {

@@ -160,11 +160,27 @@ pub struct Sensors {
     pub joint_angles: JointArray<f32>,
     /// The IMU's reading this cycle.
     pub imu: ImuReading,
+    /// Which entries of `joint_angles` are fresh this cycle. A servo that did not answer
+    /// is `false` (stale), not NaN: its angle is ignored, the joint's last good value is
+    /// used, and `Faults::JOINT_STALE` is raised. [`Sensors::new`] marks all fresh.
+    pub joint_valid: JointArray<bool>,
     /// Time since the previous tick, s (nominally the control period). State estimation
     /// and the motion phase use it; footstep control assumes the configured period ρ
     /// (`footstep.control_period`), so jitter is tolerated but a different loop rate
     /// needs ρ configured to match.
     pub dt: f32,
+}
+
+impl Sensors {
+    /// Sensor data with every joint angle fresh.
+    pub fn new(joint_angles: JointArray<f32>, imu: ImuReading, dt: f32) -> Self {
+        Sensors {
+            joint_angles,
+            imu,
+            joint_valid: JointArray::splat(true),
+            dt,
+        }
+    }
 }
 
 /// Joint position targets q, rad: finite and within the configured joint limits.

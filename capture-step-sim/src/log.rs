@@ -286,6 +286,7 @@ mod tests {
                 joint_angles: JointArray::splat(0.0),
                 imu: ImuReading::Missing,
                 dt: 0.01,
+                joint_valid: JointArray::splat(true),
             },
             &JointArray::splat(0.0),
             &TruthState::default(),

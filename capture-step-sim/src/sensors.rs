@@ -230,11 +230,7 @@ impl SensorModel {
                 }
             }
         };
-        Sensors {
-            joint_angles,
-            imu,
-            dt,
-        }
+        Sensors::new(joint_angles, imu, dt)
     }
 }
 

@@ -308,6 +308,7 @@ fn halt_targets(robot: &Robot) -> Result<JointArray<f32>, SimError> {
         joint_angles: JointArray::splat(0.0),
         imu,
         dt: robot.config.footstep.control_period,
+        joint_valid: JointArray::splat(true),
     }))
 }
 

@@ -84,6 +84,7 @@ impl SyntheticRobot {
             joint_angles: self.measured,
             imu: ImuReading::Attitude { roll, pitch },
             dt: self.dt,
+            joint_valid: JointArray::splat(true),
         }
     }
 

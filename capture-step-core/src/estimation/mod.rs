@@ -178,6 +178,9 @@ impl EstimationFaults {
     pub const IMU_MISSING: Self = Self(1 << 3);
     /// The tick period was unusable; the velocity history was reset.
     pub const TIME_JUMP: Self = Self(1 << 4);
+    /// A leg joint's angle was marked stale (its servo did not answer); last good value
+    /// used.
+    pub const JOINT_STALE: Self = Self(1 << 5);
 
     /// The raw bits.
     #[inline]
@@ -222,6 +225,8 @@ pub struct EstimationInput<'a> {
     pub imu: ImuReading,
     /// Time since the previous tick, s.
     pub dt: f32,
+    /// Which joint angles are fresh this tick (`false`: stale, ignored).
+    pub joint_valid: &'a JointArray<bool>,
 }
 
 /// The output of one tick: the paper's c and λ plus diagnostics. Every field is finite.
@@ -307,15 +312,19 @@ impl StateEstimator {
         // Joint angles: last good value per joint.
         let limit = cfg.joint_angle_limit;
         let mut joints_bad = false;
+        let mut joints_stale = false;
         for id in LEG_JOINTS {
             let q = input.joint_angles[id];
-            if q.is_finite() && math::abs(q) <= limit {
+            if !input.joint_valid[id] {
+                joints_stale = true;
+            } else if q.is_finite() && math::abs(q) <= limit {
                 self.last_good_joints[id] = q;
             } else {
                 joints_bad = true;
             }
         }
         faults.set_if(EstimationFaults::JOINT_ANGLE_INVALID, joints_bad);
+        faults.set_if(EstimationFaults::JOINT_STALE, joints_stale);
 
         // Attitude θ̂.
         let att = self
@@ -587,6 +596,8 @@ mod tests {
     use super::*;
     use crate::joints::JointId;
     use proptest::prelude::*;
+
+    const ALL_VALID: JointArray<bool> = JointArray::splat(true);
     use test_std::vec::Vec as List;
 
     fn flat(x: f64, y: f64, z: f64, yaw: f64) -> ([f64; 3], [[f64; 3]; 3]) {
@@ -711,7 +722,7 @@ mod tests {
             let q = scene.joint_angles(&g);
             let mut est = StateEstimator::new(&cfg).unwrap();
             est.reset(if init_same { support } else { support.other() });
-            let out = est.update(&cfg, &EstimationInput {
+            let out = est.update(&cfg, &EstimationInput { joint_valid: &ALL_VALID,
                 joint_angles: &q,
                 imu: ImuReading::Attitude { roll: roll as f32, pitch: pitch as f32 },
                 dt: 0.01,
@@ -787,6 +798,7 @@ mod tests {
             let e = est.update(
                 &cfg,
                 &EstimationInput {
+                    joint_valid: &ALL_VALID,
                     joint_angles: &q,
                     imu: ImuReading::Attitude {
                         roll: roll as f32,
@@ -960,6 +972,7 @@ mod tests {
             let e = est.update(
                 &cfg,
                 &EstimationInput {
+                    joint_valid: &ALL_VALID,
                     joint_angles: &q,
                     imu: ImuReading::Attitude {
                         roll: scene.trunk_roll as f32,
@@ -1089,6 +1102,7 @@ mod tests {
             let e = est.update(
                 &cfg,
                 &EstimationInput {
+                    joint_valid: &ALL_VALID,
                     joint_angles: q,
                     imu: wiggle(imu, tick),
                     dt,
@@ -1161,6 +1175,7 @@ mod tests {
             est.update(
                 &cfg,
                 &EstimationInput {
+                    joint_valid: &ALL_VALID,
                     joint_angles: &good_q,
                     imu: distinct,
                     dt: 0.01
@@ -1174,6 +1189,7 @@ mod tests {
             let e = est.update(
                 &cfg,
                 &EstimationInput {
+                    joint_valid: &ALL_VALID,
                     joint_angles: &good_q,
                     imu: good_imu,
                     dt: 0.01,
@@ -1196,6 +1212,7 @@ mod tests {
             est.update(
                 &cfg,
                 &EstimationInput {
+                    joint_valid: &ALL_VALID,
                     joint_angles: &good_q,
                     imu: moved,
                     dt: 0.01
@@ -1242,6 +1259,7 @@ mod tests {
             let e = est.update(
                 &cfg,
                 &EstimationInput {
+                    joint_valid: &ALL_VALID,
                     joint_angles: &q,
                     imu: ImuReading::Attitude {
                         roll: 0.0,
@@ -1278,6 +1296,7 @@ mod tests {
             assert_finite(&est.update(
                 &bad,
                 &EstimationInput {
+                    joint_valid: &ALL_VALID,
                     joint_angles: &q,
                     imu,
                     dt: 0.01,
@@ -1328,7 +1347,7 @@ mod tests {
                 for (id, v) in LEG_JOINTS.iter().zip(legs) {
                     q[*id] = v;
                 }
-                let e = est.update(&cfg, &EstimationInput { joint_angles: &q, imu, dt });
+                let e = est.update(&cfg, &EstimationInput { joint_valid: &ALL_VALID, joint_angles: &q, imu, dt });
                 for v in [e.com.x, e.com.vx, e.com.y, e.com.vy, e.time_since_exchange, e.trunk_roll, e.trunk_pitch, e.foot_height_difference] {
                     prop_assert!(v.is_finite());
                 }
@@ -1345,6 +1364,7 @@ mod tests {
         let want = reference.update(
             &cfg,
             &EstimationInput {
+                joint_valid: &ALL_VALID,
                 joint_angles: &q,
                 imu: ImuReading::Attitude {
                     roll: 0.05,
@@ -1364,6 +1384,7 @@ mod tests {
             e = est.update(
                 &cfg,
                 &EstimationInput {
+                    joint_valid: &ALL_VALID,
                     joint_angles: &q,
                     imu: ImuReading::Raw {
                         gyro,
