@@ -161,24 +161,16 @@ impl Controller {
                 joint_valid: &sensors.joint_valid,
             },
         );
+        // State estimation's flags, as they are.
         let ef = estimate.faults;
-        use crate::estimation::EstimationFaults as E;
-        faults.set_if(
-            Faults::JOINT_ANGLE_INVALID,
-            ef.contains(E::JOINT_ANGLE_INVALID),
-        );
-        faults.set_if(Faults::JOINT_STALE, ef.contains(E::JOINT_STALE));
-        faults.set_if(Faults::IMU_INVALID, ef.contains(E::IMU_INVALID));
-        faults.set_if(Faults::IMU_STALE, ef.contains(E::IMU_STALE));
-        faults.set_if(Faults::IMU_MISSING, ef.contains(E::IMU_MISSING));
-        let time_jump = ef.contains(E::TIME_JUMP);
-        faults.set_if(Faults::TIME_JUMP, time_jump);
+        faults |= ef;
+        let time_jump = ef.contains(Faults::TIME_JUMP);
         // A usable dt, or at most one nominal period for the motion phase.
         let dt = if time_jump { period } else { sensors.dt };
         self.time_us = self.time_us.saturating_add((dt * 1.0e6) as u64);
 
         let imu_fault =
-            ef.contains(E::IMU_INVALID) || ef.contains(E::IMU_STALE) || ef.contains(E::IMU_MISSING);
+            ef.intersects(Faults::IMU_INVALID | Faults::IMU_STALE | Faults::IMU_MISSING);
         self.imu_fault_time = if imu_fault {
             (self.imu_fault_time + dt).min(1.0e3)
         } else {
@@ -229,8 +221,8 @@ impl Controller {
             dt,
             executed_exchange,
         });
-        faults.set_if(Faults::COM_REJECTED, out.faults.measurement_rejected);
-        faults.set_if(Faults::COM_CLAMPED, out.faults.measurement_clamped);
+        // Footstep control's own flags (its command is already sanitised here).
+        faults |= out.faults;
 
         // Motion generation.
         let amplitude = if stepping {

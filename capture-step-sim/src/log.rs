@@ -152,7 +152,7 @@ impl LogRow {
             f(f64::from(v));
         }
         r.push(mode_name(t.mode).to_string());
-        r.push(t.faults.0.to_string());
+        r.push(t.faults.bits().to_string());
         r.push(u8::from(t.closed_loop).to_string());
         r.push(u8::from(t.support_exchanged).to_string());
         let mut f = |v: f32| r.push(format!("{v}"));

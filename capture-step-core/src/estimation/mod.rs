@@ -13,7 +13,7 @@
 //! # Bad-input policy
 //! [`StateEstimator::update`] never panics and every field of [`Estimate`] is finite
 //! for any input (NaN, ±inf, 1e30, negative or huge `dt`). Bad data degrades to a
-//! defined output and sets a flag in [`EstimationFaults`] *for that tick*; the flag
+//! defined output and sets a flag in [`Faults`] *for that tick*; the flag
 //! clears on the first tick whose data is good again.
 //! - **Joint angles** (the twelve leg joints; arms and head are not used): a value that
 //!   is non-finite or beyond ±`joint_angle_limit` is replaced by the last good value of
@@ -37,6 +37,7 @@ pub mod support;
 pub use attitude::{AttitudeConfig, AttitudeSource};
 
 use crate::config_error::{ConfigError, check};
+use crate::faults::Faults;
 use crate::joints::{JointArray, Side};
 use crate::math;
 use crate::types::{ComState, ImuReading};
@@ -159,62 +160,6 @@ impl EstimationConfig {
     }
 }
 
-/// Bit flags of the faults seen in one tick (see the module's bad-input policy).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-pub struct EstimationFaults(u8);
-
-impl EstimationFaults {
-    /// No fault.
-    pub const NONE: Self = Self(0);
-    /// A leg joint angle was non-finite or out of range (last good value used).
-    pub const JOINT_ANGLE_INVALID: Self = Self(1 << 0);
-    /// The IMU reading was rejected (non-finite, implausible, or of the wrong kind).
-    pub const IMU_INVALID: Self = Self(1 << 1);
-    /// The IMU repeated the bit-identical reading for too many ticks.
-    pub const IMU_STALE: Self = Self(1 << 2);
-    /// No IMU reading this tick.
-    pub const IMU_MISSING: Self = Self(1 << 3);
-    /// The tick period was unusable; the velocity history was reset.
-    pub const TIME_JUMP: Self = Self(1 << 4);
-    /// A leg joint's angle was marked stale (its servo did not answer); last good value
-    /// used.
-    pub const JOINT_STALE: Self = Self(1 << 5);
-
-    /// The raw bits.
-    #[inline]
-    pub const fn bits(self) -> u8 {
-        self.0
-    }
-
-    /// Whether every flag of `other` is set.
-    #[inline]
-    pub const fn contains(self, other: Self) -> bool {
-        self.0 & other.0 == other.0
-    }
-
-    /// Whether no flag is set.
-    #[inline]
-    pub const fn is_empty(self) -> bool {
-        self.0 == 0
-    }
-
-    /// Both sets of flags.
-    #[inline]
-    pub const fn union(self, other: Self) -> Self {
-        Self(self.0 | other.0)
-    }
-
-    /// Sets the flags of `other` if `condition`.
-    #[inline]
-    pub fn set_if(&mut self, other: Self, condition: bool) {
-        if condition {
-            self.0 |= other.0;
-        }
-    }
-}
-
 /// One tick's sensor data.
 #[derive(Clone, Copy, Debug)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
@@ -249,7 +194,7 @@ pub struct Estimate {
     /// (≥ −hysteresis; negative only while the exchange is locked).
     pub foot_height_difference: f32,
     /// Faults of this tick.
-    pub faults: EstimationFaults,
+    pub faults: Faults,
 }
 
 /// The twelve leg joints, the only ones the estimation uses.
@@ -302,12 +247,12 @@ impl StateEstimator {
     /// reconstruction (5.1), CoM state in the footstep frame (5.2) and support foot
     /// estimation (5.3). See the module docs for the order and the bad-input policy.
     pub fn update(&mut self, cfg: &EstimationConfig, input: &EstimationInput<'_>) -> Estimate {
-        let mut faults = EstimationFaults::NONE;
+        let mut faults = Faults::NONE;
 
         // Tick period.
         let dt = input.dt;
         let dt_valid = dt.is_finite() && dt >= cfg.min_dt && dt <= cfg.max_dt;
-        faults.set_if(EstimationFaults::TIME_JUMP, !dt_valid);
+        faults.set_if(Faults::TIME_JUMP, !dt_valid);
 
         // Joint angles: last good value per joint.
         let limit = cfg.joint_angle_limit;
@@ -323,16 +268,16 @@ impl StateEstimator {
                 joints_bad = true;
             }
         }
-        faults.set_if(EstimationFaults::JOINT_ANGLE_INVALID, joints_bad);
-        faults.set_if(EstimationFaults::JOINT_STALE, joints_stale);
+        faults.set_if(Faults::JOINT_ANGLE_INVALID, joints_bad);
+        faults.set_if(Faults::JOINT_STALE, joints_stale);
 
         // Attitude θ̂.
         let att = self
             .attitude
             .update(&cfg.attitude, &input.imu, dt_valid.then_some(dt));
-        faults.set_if(EstimationFaults::IMU_INVALID, att.faults.invalid);
-        faults.set_if(EstimationFaults::IMU_STALE, att.faults.stale);
-        faults.set_if(EstimationFaults::IMU_MISSING, att.faults.missing);
+        faults.set_if(Faults::IMU_INVALID, att.faults.invalid);
+        faults.set_if(Faults::IMU_STALE, att.faults.stale);
+        faults.set_if(Faults::IMU_MISSING, att.faults.missing);
         let (roll, pitch) = (
             math::finite_or(att.roll, 0.0),
             math::finite_or(att.pitch, 0.0),
@@ -691,14 +636,12 @@ mod tests {
 
     #[test]
     fn faults_bit_flags() {
-        let mut f = EstimationFaults::NONE;
+        let mut f = Faults::NONE;
         assert!(f.is_empty());
-        f.set_if(EstimationFaults::IMU_STALE, true);
-        f.set_if(EstimationFaults::TIME_JUMP, false);
-        assert!(
-            f.contains(EstimationFaults::IMU_STALE) && !f.contains(EstimationFaults::TIME_JUMP)
-        );
-        assert_eq!(f.union(EstimationFaults::TIME_JUMP).bits(), 0b10100);
+        f.set_if(Faults::IMU_STALE, true);
+        f.set_if(Faults::TIME_JUMP, false);
+        assert!(f.contains(Faults::IMU_STALE) && !f.contains(Faults::TIME_JUMP));
+        assert_eq!(f.union(Faults::TIME_JUMP).bits(), 0b10100);
     }
 
     proptest! {
@@ -1129,7 +1072,7 @@ mod tests {
             q[JointId::LeftKnee] = bad;
             q[JointId::RightHipRoll] = bad;
             let e = run(&mut est, &q, good_imu, 0.01);
-            assert!(e.faults.contains(EstimationFaults::JOINT_ANGLE_INVALID));
+            assert!(e.faults.contains(Faults::JOINT_ANGLE_INVALID));
             assert!(close(&e, &nominal), "{e:?}");
         }
         let e = run(&mut est, &good_q, good_imu, 0.01);
@@ -1143,7 +1086,7 @@ mod tests {
         // Missing IMU: holds the attitude.
         for _ in 0..5 {
             let e = run(&mut est, &good_q, ImuReading::Missing, 0.01);
-            assert!(e.faults.contains(EstimationFaults::IMU_MISSING));
+            assert!(e.faults.contains(Faults::IMU_MISSING));
             assert!(close(&e, &nominal));
         }
         assert!(run(&mut est, &good_q, good_imu, 0.01).faults.is_empty());
@@ -1160,7 +1103,7 @@ mod tests {
             },
         ] {
             let e = run(&mut est, &good_q, imu, 0.01);
-            assert!(e.faults.contains(EstimationFaults::IMU_INVALID));
+            assert!(e.faults.contains(Faults::IMU_INVALID));
             assert!(close(&e, &nominal));
         }
         assert!(run(&mut est, &good_q, good_imu, 0.01).faults.is_empty());
@@ -1196,12 +1139,8 @@ mod tests {
                 },
             );
             assert_finite(&e);
-            assert_eq!(
-                e.faults.contains(EstimationFaults::IMU_STALE),
-                k > limit,
-                "tick {k}"
-            );
-            flagged |= e.faults.contains(EstimationFaults::IMU_STALE);
+            assert_eq!(e.faults.contains(Faults::IMU_STALE), k > limit, "tick {k}");
+            flagged |= e.faults.contains(Faults::IMU_STALE);
         }
         assert!(flagged);
         let moved = ImuReading::Attitude {
@@ -1233,7 +1172,7 @@ mod tests {
             1e30,
         ] {
             let e = run(&mut est, &good_q, good_imu, dt);
-            assert!(e.faults.contains(EstimationFaults::TIME_JUMP), "dt {dt}");
+            assert!(e.faults.contains(Faults::TIME_JUMP), "dt {dt}");
             assert_eq!((e.com.vx, e.com.vy), (0.0, 0.0));
             assert!(close(&e, &nominal));
         }
@@ -1269,7 +1208,7 @@ mod tests {
                 },
             );
             if k == 10 {
-                assert!(e.faults.contains(EstimationFaults::TIME_JUMP));
+                assert!(e.faults.contains(Faults::TIME_JUMP));
             }
             if k > 11 || (2..10).contains(&k) {
                 assert!(

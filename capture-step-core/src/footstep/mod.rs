@@ -20,6 +20,7 @@ pub use balance::{BalanceOutput, Offset2, SagittalStepStrategy, StepTimeCase, Zm
 pub use lipm::Arrival;
 
 use crate::config_error::{ConfigError, check};
+use crate::faults::Faults;
 use crate::joints::Side;
 use crate::math;
 use crate::types::{Amplitude, ComState, Command, Zmp};
@@ -364,34 +365,6 @@ impl FootstepConfig {
     }
 }
 
-/// Faults Footstep Control raised this tick.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub struct FootstepFaults {
-    /// The measured CoM state was not finite; the filter coasted on its model.
-    pub measurement_rejected: bool,
-    /// The measured CoM state was beyond the plausible range and was clamped into it.
-    pub measurement_clamped: bool,
-    /// The command was not finite or outside [−1, 1]³ and was sanitised.
-    pub command_sanitized: bool,
-    /// The filter's model left the plausible range and was reset to the measurement.
-    pub model_reset: bool,
-    /// The model crossed an executed support exchange that the measurement did not show
-    /// within `exchange_tolerance`; the model was reset to the measurement.
-    pub exchange_mismatch: bool,
-}
-
-impl FootstepFaults {
-    /// True if any fault is raised.
-    pub fn any(&self) -> bool {
-        self.measurement_rejected
-            || self.measurement_clamped
-            || self.command_sanitized
-            || self.model_reset
-            || self.exchange_mismatch
-    }
-}
-
 /// Everything Footstep Control computed in one tick (its result and the intermediates
 /// that the paper's Figs. 12 and 14 plot).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -434,7 +407,7 @@ pub struct FootstepOutput {
     /// True if this output is open loop (A = V̌, T = Ť).
     pub open_loop: bool,
     /// Faults raised this tick.
-    pub faults: FootstepFaults,
+    pub faults: Faults,
 }
 
 /// Plausible CoM positions (m) and velocities (m/s); beyond them a measurement is
@@ -615,11 +588,11 @@ impl FootstepController {
         } else {
             cfg.control_period
         };
-        let mut faults = FootstepFaults::default();
+        let mut faults = Faults::NONE;
         let command = input.command.sanitized();
-        faults.command_sanitized = command != input.command;
+        faults.set_if(Faults::COMMAND_SANITIZED, command != input.command);
         let (rx, clamped) = clamp_measurement(&input.measured);
-        faults.measurement_clamped = clamped;
+        faults.set_if(Faults::COM_CLAMPED, clamped);
         let measured_support = input.measured_support;
 
         let mut exchanged = false;
@@ -718,7 +691,7 @@ impl FootstepController {
                 self.mismatch_time += dt;
                 blend_allowed = false;
                 if self.mismatch_time > cfg.exchange_tolerance {
-                    faults.exchange_mismatch = true;
+                    faults.insert(Faults::EXCHANGE_MISMATCH);
                     self.filter.reset();
                     self.model_support = measured_support;
                     self.timeline.clear();
@@ -777,9 +750,9 @@ impl FootstepController {
         } else {
             (0.0, false)
         };
-        faults.measurement_rejected = rejected;
+        faults.set_if(Faults::COM_REJECTED, rejected);
         if !plausible(self.filter.model()) {
-            faults.model_reset = true;
+            faults.insert(Faults::MODEL_RESET);
             self.filter.reset();
             let _ = self.filter.correct(&filter_params, &rx);
         }
@@ -804,7 +777,7 @@ impl FootstepController {
         let predicted = if plausible(&predicted.com) {
             predicted.com
         } else {
-            faults.model_reset = true;
+            faults.insert(Faults::MODEL_RESET);
             clamp_measurement(&predicted.com).0
         };
         let predicted = if predicted.is_finite() {
@@ -1036,7 +1009,7 @@ mod tests {
             vy: -0.1,
         };
         assert!(
-            !ctl.update(&FootstepInput {
+            ctl.update(&FootstepInput {
                 command: Command::default(),
                 measured: good,
                 measured_support: Side::Right,
@@ -1044,7 +1017,7 @@ mod tests {
                 executed_exchange: None
             })
             .faults
-            .any()
+            .is_empty()
         );
         let bad = ComState {
             x: f32::NAN,
@@ -1057,7 +1030,7 @@ mod tests {
             dt: 0.01,
             executed_exchange: None,
         });
-        assert!(out.faults.measurement_rejected);
+        assert!(out.faults.contains(Faults::COM_REJECTED));
         let out = ctl.update(&FootstepInput {
             command: Command::default(),
             measured: ComState { vx: 1e30, ..good },
@@ -1065,7 +1038,9 @@ mod tests {
             dt: 0.01,
             executed_exchange: None,
         });
-        assert!(out.faults.measurement_clamped && !out.faults.measurement_rejected);
+        assert!(
+            out.faults.contains(Faults::COM_CLAMPED) && !out.faults.contains(Faults::COM_REJECTED)
+        );
         let out = ctl.update(&FootstepInput {
             command: Command::new(f32::NAN, 2.0, 0.0),
             measured: good,
@@ -1073,7 +1048,7 @@ mod tests {
             dt: 0.01,
             executed_exchange: None,
         });
-        assert!(out.faults.command_sanitized);
+        assert!(out.faults.contains(Faults::COMMAND_SANITIZED));
         let out = ctl.update(&FootstepInput {
             command: Command::default(),
             measured: good,
@@ -1081,7 +1056,7 @@ mod tests {
             dt: 0.01,
             executed_exchange: None,
         });
-        assert!(!out.faults.any());
+        assert!(out.faults.is_empty());
     }
 
     #[test]
