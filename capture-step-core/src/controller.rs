@@ -36,10 +36,9 @@ use crate::faults::Faults;
 use crate::footstep::{Exchange, FootstepController, FootstepInput, FootstepOutput};
 use crate::joints::Side;
 use crate::math;
-use crate::motion::primitives::SwingAmplitude;
 use crate::motion::{MotionGenerator, MotionInput};
 use crate::telemetry::Telemetry;
-use crate::types::{Command, JointTargets, Mode, Sensors};
+use crate::types::{Amplitude, Command, JointTargets, Mode, Sensors};
 
 /// The Capture Step controller: one [`tick`](Controller::tick) per control cycle.
 ///
@@ -226,13 +225,9 @@ impl Controller {
 
         // Motion generation.
         let amplitude = if stepping {
-            SwingAmplitude {
-                sagittal: out.amplitude.x,
-                lateral: out.amplitude.y,
-                rotational: out.amplitude.yaw,
-            }
+            out.amplitude
         } else {
-            SwingAmplitude::ZERO
+            Amplitude::ZERO
         };
         let gait_active = matches!(self.mode, Mode::Starting | Mode::Walking);
         let step_time = motion_step_time(

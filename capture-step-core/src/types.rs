@@ -128,6 +128,55 @@ pub struct Amplitude {
     pub yaw: f32,
 }
 
+impl Amplitude {
+    /// The zero amplitude (stepping in place).
+    pub const ZERO: Amplitude = Amplitude {
+        x: 0.0,
+        y: 0.0,
+        yaw: 0.0,
+    };
+
+    /// ‖A‖∞ = max(|A_x|, |A_y|, |A_ψ|) (used by Eq. 7). NaN components count as 0.
+    pub fn inf_norm(&self) -> f32 {
+        let a = math::abs(math::finite_or(self.x, 0.0));
+        let b = math::abs(math::finite_or(self.y, 0.0));
+        let c = math::abs(math::finite_or(self.yaw, 0.0));
+        let ab = if a > b { a } else { b };
+        if ab > c { ab } else { c }
+    }
+
+    /// Each component made finite (NaN/±∞ → 0: stop in that direction) and clamped
+    /// into [−`max_amplitude`, `max_amplitude`] (a non-finite or negative bound acts as 0).
+    pub fn sanitized(&self, max_amplitude: f32) -> Amplitude {
+        let m = if max_amplitude.is_finite() && max_amplitude > 0.0 {
+            max_amplitude
+        } else {
+            0.0
+        };
+        let f = |x: f32| math::clamp(math::finite_or(x, 0.0), -m, m);
+        Amplitude {
+            x: f(self.x),
+            y: f(self.y),
+            yaw: f(self.yaw),
+        }
+    }
+
+    /// Moves `self` toward `target` by at most `max_change` per component (slew limit).
+    pub fn approach(&self, target: &Amplitude, max_change: f32) -> Amplitude {
+        let m = if max_change.is_finite() && max_change > 0.0 {
+            max_change
+        } else {
+            0.0
+        };
+        let f = |from: f32, to: f32| from + math::clamp(to - from, -m, m);
+        Amplitude {
+            x: f(self.x, target.x),
+            y: f(self.y, target.y),
+            yaw: f(self.yaw, target.yaw),
+        }
+    }
+}
+
 /// One tick's IMU data.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]

@@ -23,14 +23,13 @@ pub mod primitives;
 use crate::config_error::{ConfigError, check};
 use crate::joints::{JointArray, JointId, Side};
 use crate::math::{self, PI};
+use crate::types::Amplitude;
 use halt::{HaltPose, InterfaceLimits, Interval, JointLimits};
 use leg_interface::{
     ArmInterface, LegInterface, arm_joints_from_interface, leg_joints_from_interface,
 };
 use phase::{advance_phase, sanitize_phase, support_side};
-use primitives::{
-    SwingAmplitude, arm_swing_pitch, left_leg_phase, leg_lift_with_sine, leg_swing, unit_swing,
-};
+use primitives::{arm_swing_pitch, left_leg_phase, leg_lift_with_sine, leg_swing, unit_swing};
 
 /// Motion Generator configuration. Paper symbols are given for each parameter.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -394,7 +393,7 @@ impl MotionConfig {
         )?;
 
         // Hard limits: finite, ordered, and containing the halt pose and head angles.
-        let halt = unlimited_joint_targets(self, 0.0, &SwingAmplitude::ZERO, 0.0);
+        let halt = unlimited_joint_targets(self, 0.0, &Amplitude::ZERO, 0.0);
         let names = JOINT_MIN_NAMES.iter().zip(JOINT_MAX_NAMES.iter());
         for (((min_name, max_name), lo), (hi, q)) in names
             .zip(self.joint_limits.min.0.iter())
@@ -427,7 +426,7 @@ impl MotionConfig {
 fn unlimited_joint_targets(
     config: &MotionConfig,
     phase: f32,
-    amplitude: &SwingAmplitude,
+    amplitude: &Amplitude,
     gait_weight: f32,
 ) -> JointArray<f32> {
     let phase = sanitize_phase(phase);
@@ -483,13 +482,13 @@ fn unlimited_joint_targets(
 /// `halt + w·(Eqs. 7–12 and arm swing offsets)` → soft limits → Eqs. 1–5 → hard limits.
 ///
 /// Stateless. Inputs are sanitized (phase as `phase::sanitize_phase`; amplitude as
-/// [`SwingAmplitude::sanitized`] with `config.max_amplitude`; w clamped to [0, 1], NaN
+/// [`Amplitude::sanitized`] with `config.max_amplitude`; w clamped to [0, 1], NaN
 /// → 0). For a configuration that passes [`MotionConfig::validate`] the output is finite
 /// and within `config.joint_limits` for any input.
 pub fn joint_targets(
     config: &MotionConfig,
     phase: f32,
-    amplitude: &SwingAmplitude,
+    amplitude: &Amplitude,
     gait_weight: f32,
 ) -> JointArray<f32> {
     let mut joints = unlimited_joint_targets(config, phase, amplitude, gait_weight);
@@ -501,9 +500,9 @@ pub fn joint_targets(
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct MotionInput {
-    /// Commanded swing amplitude A (dimensionless; see [`SwingAmplitude`]). Non-finite
+    /// Commanded swing amplitude A (dimensionless; see [`Amplitude`]). Non-finite
     /// components count as 0; components saturate at `max_amplitude`.
-    pub amplitude: SwingAmplitude,
+    pub amplitude: Amplitude,
     /// T: remaining time to the next support exchange (s). 0 or negative = step now (at
     /// the maximal frequency); NaN = nominal frequency; +∞ = hold the phase.
     pub step_time: f32,
@@ -532,7 +531,7 @@ pub struct MotionOutput {
     /// the phase). An open-loop caller passes `T_step − this` as T.
     pub time_since_exchange: f32,
     /// The amplitude applied this tick (after saturation and the rate limit).
-    pub amplitude: SwingAmplitude,
+    pub amplitude: Amplitude,
 }
 
 /// `time_since_exchange` saturates here (s) so it never overflows.
@@ -545,7 +544,7 @@ pub struct MotionGenerator {
     config: MotionConfig,
     phase: f32,
     blend_progress: f32,
-    amplitude: SwingAmplitude,
+    amplitude: Amplitude,
     time_since_exchange: f32,
 }
 
@@ -557,7 +556,7 @@ impl MotionGenerator {
             config: *config,
             phase: 0.0,
             blend_progress: 0.0,
-            amplitude: SwingAmplitude::ZERO,
+            amplitude: Amplitude::ZERO,
             time_since_exchange: 0.0,
         })
     }
@@ -578,7 +577,7 @@ impl MotionGenerator {
     pub fn reset(&mut self) {
         self.phase = 0.0;
         self.blend_progress = 0.0;
-        self.amplitude = SwingAmplitude::ZERO;
+        self.amplitude = Amplitude::ZERO;
         self.time_since_exchange = 0.0;
     }
 
@@ -685,7 +684,7 @@ mod tests {
         MotionConfig::default()
     }
 
-    fn walking(amplitude: SwingAmplitude, step_time: f32) -> MotionInput {
+    fn walking(amplitude: Amplitude, step_time: f32) -> MotionInput {
         MotionInput {
             amplitude,
             step_time,
@@ -763,12 +762,12 @@ mod tests {
     #[test]
     fn zero_gait_weight_is_the_halt_pose_and_holds_the_phase() {
         let c = cfg();
-        let halt = joint_targets(&c, 0.0, &SwingAmplitude::ZERO, 0.0);
+        let halt = joint_targets(&c, 0.0, &Amplitude::ZERO, 0.0);
         for i in -10..=10 {
-            let a = SwingAmplitude {
-                sagittal: 0.1 * i as f32,
-                lateral: 0.7,
-                rotational: -0.3,
+            let a = Amplitude {
+                x: 0.1 * i as f32,
+                y: 0.7,
+                yaw: -0.3,
             };
             assert_eq!(joint_targets(&c, 0.3 * i as f32, &a, 0.0), halt);
         }
@@ -776,7 +775,7 @@ mod tests {
         for _ in 0..300 {
             let out = g.update(&MotionInput {
                 gait_active: false,
-                ..walking(SwingAmplitude::ZERO, 0.0)
+                ..walking(Amplitude::ZERO, 0.0)
             });
             assert_eq!(out.phase, 0.0);
             assert_eq!(out.gait_weight, 0.0);
@@ -793,9 +792,9 @@ mod tests {
     #[test]
     fn forward_amplitude_lands_the_swing_foot_in_front() {
         let c = cfg();
-        let a = SwingAmplitude {
-            sagittal: 0.8,
-            ..SwingAmplitude::ZERO
+        let a = Amplitude {
+            x: 0.8,
+            ..Amplitude::ZERO
         };
         // Right leg at the end of its swing (own phase K_μ1), left leg in mid-support.
         let q = joint_targets(&c, c.swing_end_phase, &a, 1.0);
@@ -806,7 +805,7 @@ mod tests {
         );
         assert!(ankle_forward(&right) > ankle_forward(&left) + 0.1);
         // Stepping in place: feet under the hips (only the halt pitch 0.015).
-        let q0 = joint_targets(&c, c.swing_end_phase, &SwingAmplitude::ZERO, 1.0);
+        let q0 = joint_targets(&c, c.swing_end_phase, &Amplitude::ZERO, 1.0);
         assert!(ankle_forward(&q0.leg(Side::Right)).abs() < 0.04);
     }
 
@@ -834,17 +833,17 @@ mod tests {
                 for i in 0..=64 {
                     let mu = -PI + 2.0 * PI * i as f32 / 64.0;
                     let shifted = math::wrap_angle(mu + PI);
-                    let a = SwingAmplitude {
-                        sagittal: ax,
-                        lateral: ay,
-                        rotational: ap,
+                    let a = Amplitude {
+                        x: ax,
+                        y: ay,
+                        yaw: ap,
                     };
                     // The general symmetry mirrors the lateral and rotational amplitudes;
                     // with A_y = A_ψ = 0 (first cases) A itself is unchanged.
-                    let mirrored = SwingAmplitude {
-                        sagittal: ax,
-                        lateral: -ay,
-                        rotational: -ap,
+                    let mirrored = Amplitude {
+                        x: ax,
+                        y: -ay,
+                        yaw: -ap,
                     };
                     let q1 = joint_targets(&c, mu, &a, w);
                     let q2 = joint_targets(&c, shifted, &mirrored, w);
@@ -867,9 +866,9 @@ mod tests {
     fn generator_exchange_timing_follows_the_step_time() {
         let c = cfg();
         let mut g = MotionGenerator::new(&c).expect("valid");
-        let a = SwingAmplitude {
-            sagittal: 0.5,
-            ..SwingAmplitude::ZERO
+        let a = Amplitude {
+            x: 0.5,
+            ..Amplitude::ZERO
         };
         for &step in &[0.5f32, 0.45, 0.7, 0.2] {
             let expected = if step > 1.0 / c.max_step_frequency {
@@ -990,17 +989,13 @@ mod tests {
         let mut prev = g
             .update(&MotionInput {
                 gait_active: false,
-                ..walking(SwingAmplitude::ZERO, 0.5)
+                ..walking(Amplitude::ZERO, 0.5)
             })
             .joints;
         let mut worst = JointArray::splat(0.0f32);
         let mut since = 0.0f32;
-        let schedule = |t: f32| -> (bool, SwingAmplitude, f32) {
-            let a = |x, y, z| SwingAmplitude {
-                sagittal: x,
-                lateral: y,
-                rotational: z,
-            };
+        let schedule = |t: f32| -> (bool, Amplitude, f32) {
+            let a = |x, y, z| Amplitude { x, y, yaw: z };
             match t {
                 t if t < 0.5 => (false, a(0.0, 0.0, 0.0), 0.5),
                 t if t < 2.0 => (true, a(0.0, 0.0, 0.0), 0.5),
@@ -1062,11 +1057,7 @@ mod tests {
             any::<bool>(),
         )
             .prop_map(|(x, y, z, t, dt, active)| MotionInput {
-                amplitude: SwingAmplitude {
-                    sagittal: x,
-                    lateral: y,
-                    rotational: z,
-                },
+                amplitude: Amplitude { x, y, yaw: z },
                 step_time: t,
                 dt,
                 gait_active: active,
@@ -1093,7 +1084,7 @@ mod tests {
                 prop_assert!((0.0..=1.0).contains(&out.gait_weight));
                 prop_assert!(out.time_since_exchange.is_finite() && out.time_since_exchange >= 0.0);
                 let a = out.amplitude;
-                for v in [a.sagittal, a.lateral, a.rotational] {
+                for v in [a.x, a.y, a.yaw] {
                     prop_assert!(v.is_finite() && v.abs() <= c.max_amplitude);
                 }
             }
@@ -1104,7 +1095,7 @@ mod tests {
             mu in wild_f32(), x in wild_f32(), y in wild_f32(), z in wild_f32(), w in wild_f32()
         ) {
             let c = cfg();
-            let q = joint_targets(&c, mu, &SwingAmplitude { sagittal: x, lateral: y, rotational: z }, w);
+            let q = joint_targets(&c, mu, &Amplitude { x, y, yaw: z }, w);
             for (j, v) in q.iter() {
                 prop_assert!(v.is_finite() && *v >= c.joint_limits.min[j] && *v <= c.joint_limits.max[j]);
             }
@@ -1120,10 +1111,10 @@ mod tests {
             let c = cfg();
             let bound = tick_bound(&c, 1.0, DT);
             let mut g = MotionGenerator::new(&c).expect("valid");
-            let mut prev = joint_targets(&c, 0.0, &SwingAmplitude::ZERO, 0.0);
+            let mut prev = joint_targets(&c, 0.0, &Amplitude::ZERO, 0.0);
             for (x, y, z, t, active) in inputs {
                 let input = MotionInput {
-                    amplitude: SwingAmplitude { sagittal: x, lateral: y, rotational: z },
+                    amplitude: Amplitude { x, y, yaw: z },
                     step_time: t,
                     dt: DT,
                     gait_active: active,

@@ -6,8 +6,8 @@
 //! Interface space (robot frame, not mirrored) that are added to the halt pose.
 //!
 //! # Amplitude convention
-//! A = (A_x, A_y, A_ψ) = ([`SwingAmplitude::sagittal`], [`SwingAmplitude::lateral`],
-//! [`SwingAmplitude::rotational`]). The sagittal amplitude drives leg **pitch** (Eq. 11),
+//! A = (A_x, A_y, A_ψ) = ([`Amplitude::x`], [`Amplitude::y`],
+//! [`Amplitude::yaw`]). The sagittal amplitude drives leg **pitch** (Eq. 11),
 //! the lateral amplitude leg **roll** and the lateral pushout K6 (Eq. 10): the paper's
 //! Motion Generator section labels them the other way round, its Footstep Control
 //! section (Eqs. 32–33) and the reference implementation this way.
@@ -16,68 +16,7 @@ use super::MotionConfig;
 use crate::joints::Side;
 use crate::math::{self, PI};
 use crate::motion::phase::sanitize_phase;
-
-/// The swing amplitude A (dimensionless; 1 = the gait's full nominal step in that
-/// direction; in the undisturbed case A equals the walking command V̌).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub struct SwingAmplitude {
-    /// A_x: sagittal amplitude (positive = forward), drives leg pitch (Eq. 11).
-    pub sagittal: f32,
-    /// A_y: lateral amplitude (positive = to the left), drives leg roll (Eq. 10).
-    pub lateral: f32,
-    /// A_ψ: rotational amplitude, drives leg yaw (Eq. 12). Sign: see [`leg_swing`].
-    pub rotational: f32,
-}
-
-impl SwingAmplitude {
-    /// The zero amplitude (stepping in place).
-    pub const ZERO: SwingAmplitude = SwingAmplitude {
-        sagittal: 0.0,
-        lateral: 0.0,
-        rotational: 0.0,
-    };
-
-    /// ‖A‖∞ = max(|A_x|, |A_y|, |A_ψ|) (used by Eq. 7). NaN components count as 0.
-    pub fn inf_norm(&self) -> f32 {
-        let a = math::abs(math::finite_or(self.sagittal, 0.0));
-        let b = math::abs(math::finite_or(self.lateral, 0.0));
-        let c = math::abs(math::finite_or(self.rotational, 0.0));
-        let ab = if a > b { a } else { b };
-        if ab > c { ab } else { c }
-    }
-
-    /// Each component made finite (NaN/±∞ → 0: stop in that direction) and clamped
-    /// into [−`max_amplitude`, `max_amplitude`] (a non-finite or negative bound acts as 0).
-    pub fn sanitized(&self, max_amplitude: f32) -> SwingAmplitude {
-        let m = if max_amplitude.is_finite() && max_amplitude > 0.0 {
-            max_amplitude
-        } else {
-            0.0
-        };
-        let f = |x: f32| math::clamp(math::finite_or(x, 0.0), -m, m);
-        SwingAmplitude {
-            sagittal: f(self.sagittal),
-            lateral: f(self.lateral),
-            rotational: f(self.rotational),
-        }
-    }
-
-    /// Moves `self` toward `target` by at most `max_change` per component (slew limit).
-    pub fn approach(&self, target: &SwingAmplitude, max_change: f32) -> SwingAmplitude {
-        let m = if max_change.is_finite() && max_change > 0.0 {
-            max_change
-        } else {
-            0.0
-        };
-        let f = |from: f32, to: f32| from + math::clamp(to - from, -m, m);
-        SwingAmplitude {
-            sagittal: f(self.sagittal, target.sagittal),
-            lateral: f(self.lateral, target.lateral),
-            rotational: f(self.rotational, target.rotational),
-        }
-    }
-}
+use crate::types::Amplitude;
 
 /// Eq. (8): the left leg's phase μ_l = μ + π for μ ≤ 0, μ − π otherwise (rad, in
 /// [−π, π]). Non-finite μ counts as 0.
@@ -98,7 +37,7 @@ pub fn leg_phase(side: Side, phase: f32) -> f32 {
 ///
 /// η = sin(μ)·(K1 + K3‖A‖∞) in support (μ ≤ 0: a push, η ≤ 0 for K1, K3 ≥ 0) and
 /// sin(μ)·(K2 + K4‖A‖∞) in swing (μ > 0: the lift). `leg_phase` is the leg's own phase.
-pub fn leg_lift(leg_phase: f32, amplitude: &SwingAmplitude, config: &MotionConfig) -> f32 {
+pub fn leg_lift(leg_phase: f32, amplitude: &Amplitude, config: &MotionConfig) -> f32 {
     let leg_phase = sanitize_phase(leg_phase);
     leg_lift_with_sine(
         leg_phase,
@@ -186,26 +125,21 @@ pub struct LegSwing {
 /// turns clockwise for A_ψ > 0; the code follows Eq. 10's sign pattern instead
 /// (`docs/paper-notes.md`, M3).
 /// Inputs are used as given (sanitize the amplitude first); `zeta` is clamped to [−1, 1].
-pub fn leg_swing(
-    side: Side,
-    zeta: f32,
-    amplitude: &SwingAmplitude,
-    config: &MotionConfig,
-) -> LegSwing {
+pub fn leg_swing(side: Side, zeta: f32, amplitude: &Amplitude, config: &MotionConfig) -> LegSwing {
     let zeta = math::clamp(zeta, -1.0, 1.0);
     let lambda = side.sign();
-    let lateral_pushout = math::abs(amplitude.lateral) * config.lateral_pushout_gain;
-    let rotational_pushout = math::abs(amplitude.rotational) * config.rotational_pushout_gain;
+    let lateral_pushout = math::abs(amplitude.y) * config.lateral_pushout_gain;
+    let rotational_pushout = math::abs(amplitude.yaw) * config.rotational_pushout_gain;
     let pushout = if lateral_pushout > rotational_pushout {
         lateral_pushout
     } else {
         rotational_pushout
     };
     LegSwing {
-        roll: -zeta * amplitude.lateral * config.lateral_swing_gain - lambda * pushout,
-        pitch: zeta * amplitude.sagittal * config.sagittal_swing_gain,
-        yaw: -zeta * amplitude.rotational * config.rotational_swing_gain
-            - lambda * math::abs(amplitude.rotational) * config.rotational_v_pushout_gain,
+        roll: -zeta * amplitude.y * config.lateral_swing_gain - lambda * pushout,
+        pitch: zeta * amplitude.x * config.sagittal_swing_gain,
+        yaw: -zeta * amplitude.yaw * config.rotational_swing_gain
+            - lambda * math::abs(amplitude.yaw) * config.rotational_v_pushout_gain,
     }
 }
 
@@ -217,10 +151,10 @@ pub fn leg_swing(
 /// forward exactly while the opposite leg does (Eq. 11 with the same ζ).
 pub fn arm_swing_pitch(
     zeta_opposite_leg: f32,
-    amplitude: &SwingAmplitude,
+    amplitude: &Amplitude,
     config: &MotionConfig,
 ) -> f32 {
-    config.arm_swing_gain * math::clamp(zeta_opposite_leg, -1.0, 1.0) * amplitude.sagittal
+    config.arm_swing_gain * math::clamp(zeta_opposite_leg, -1.0, 1.0) * amplitude.x
 }
 
 #[cfg(test)]
@@ -286,10 +220,10 @@ mod tests {
     fn eq7_lifts_in_swing_and_pushes_in_support_with_the_inf_norm() {
         let mut c = cfg();
         c.support_push_height = 0.01;
-        let a = SwingAmplitude {
-            sagittal: 0.3,
-            lateral: -0.8,
-            rotational: 0.1,
+        let a = Amplitude {
+            x: 0.3,
+            y: -0.8,
+            yaw: 0.1,
         };
         assert_eq!(a.inf_norm(), 0.8);
         for i in 1..100 {
@@ -321,9 +255,9 @@ mod tests {
     #[test]
     fn forward_amplitude_puts_the_swing_foot_in_front() {
         let c = cfg();
-        let a = SwingAmplitude {
-            sagittal: 0.7,
-            ..SwingAmplitude::ZERO
+        let a = Amplitude {
+            x: 0.7,
+            ..Amplitude::ZERO
         };
         for side in [Side::Left, Side::Right] {
             let end = leg_swing(side, zeta(c.swing_end_phase), &a, &c);
@@ -337,7 +271,7 @@ mod tests {
     }
 
     /// Lateral foot position relative to the trunk (rad of roll ≈ y / leg length).
-    fn width(c: &MotionConfig, a: &SwingAmplitude, mu: f32) -> f32 {
+    fn width(c: &MotionConfig, a: &Amplitude, mu: f32) -> f32 {
         let left = leg_swing(Side::Left, zeta(left_leg_phase(mu)), a, c).roll;
         let right = leg_swing(Side::Right, zeta(mu), a, c).roll;
         left - right
@@ -346,16 +280,16 @@ mod tests {
     #[test]
     fn leftward_amplitude_widens_on_the_left_swing_and_narrows_back_on_the_right() {
         let c = cfg();
-        let a = SwingAmplitude {
-            lateral: 0.6,
-            ..SwingAmplitude::ZERO
+        let a = Amplitude {
+            y: 0.6,
+            ..Amplitude::ZERO
         };
         // Left swing: left own phase in (0, π) ⇔ μ ∈ (−π, 0), ending with the landing at 0.
         let before_left_swing = width(&c, &a, -PI);
         let after_left_swing = width(&c, &a, 0.0);
         let after_right_swing = width(&c, &a, PI);
-        let pushout_width = 2.0 * a.lateral * c.lateral_pushout_gain;
-        assert!(after_left_swing > before_left_swing + 0.1 * a.lateral * c.lateral_swing_gain);
+        let pushout_width = 2.0 * a.y * c.lateral_pushout_gain;
+        assert!(after_left_swing > before_left_swing + 0.1 * a.y * c.lateral_swing_gain);
         assert!(
             after_left_swing > pushout_width,
             "the left step widens beyond the pushout width"
@@ -364,7 +298,7 @@ mod tests {
         // gait is periodic, so "returns" is exact). With the printed Eq. 10 that width is
         // the pushout width minus the swing term: the stance oscillates about the
         // pushout width, it does not rest on it.
-        assert!(after_right_swing < after_left_swing - 0.1 * a.lateral * c.lateral_swing_gain);
+        assert!(after_right_swing < after_left_swing - 0.1 * a.y * c.lateral_swing_gain);
         assert!(
             (after_right_swing - before_left_swing).abs() < 1e-6,
             "the right step returns"
@@ -380,9 +314,9 @@ mod tests {
             "the right foot follows to the left"
         );
         // Pushout spreads both legs outward, mirrored by λ.
-        let still = SwingAmplitude {
-            lateral: 0.6,
-            ..SwingAmplitude::ZERO
+        let still = Amplitude {
+            y: 0.6,
+            ..Amplitude::ZERO
         };
         let l = leg_swing(Side::Left, 0.0, &still, &c);
         let r = leg_swing(Side::Right, 0.0, &still, &c);
@@ -393,9 +327,9 @@ mod tests {
     fn positive_rotational_amplitude_turns_counter_clockwise() {
         // Eq. 12 with Eq. 10's sign pattern (see `leg_swing`): V̌_ψ > 0 turns left.
         let c = cfg();
-        let a = SwingAmplitude {
-            rotational: 0.5,
-            ..SwingAmplitude::ZERO
+        let a = Amplitude {
+            yaw: 0.5,
+            ..Amplitude::ZERO
         };
         let start = leg_swing(Side::Left, zeta(c.swing_start_phase), &a, &c);
         let end = leg_swing(Side::Left, zeta(c.swing_end_phase), &a, &c);
@@ -412,9 +346,9 @@ mod tests {
     #[test]
     fn arms_swing_forward_with_the_opposite_leg() {
         let c = cfg();
-        let a = SwingAmplitude {
-            sagittal: 1.0,
-            ..SwingAmplitude::ZERO
+        let a = Amplitude {
+            x: 1.0,
+            ..Amplitude::ZERO
         };
         for i in 0..200 {
             let mu0 = -PI + 2.0 * PI * i as f32 / 200.0;
