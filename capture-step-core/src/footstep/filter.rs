@@ -3,6 +3,12 @@
 //! - **rx**: the CoM state measured by state estimation this tick;
 //! - **mx**: a model state, advanced by the LIPM each tick and blended with rx;
 //! - **tx**: mx predicted by the latency l; this is what balance control sees.
+//!
+//! [`PredictiveFilter::update`] and [`PredictiveFilter::latency_prediction`] are Fig. 8
+//! within one support phase, as printed. [`FootstepController`](super::FootstepController)
+//! uses the blend ([`PredictiveFilter::correct`]) but carries mx and predicts tx along
+//! the commanded periods itself, across support exchanges (`docs/paper-notes.md`,
+//! "Latency and the support exchange").
 
 use super::lipm;
 use crate::math;

@@ -712,8 +712,10 @@ impl FootstepController {
         // from the old foot's frame to the new one's; the jump (one period apart, carried
         // by the free pendulum) is the new foot's position in the old frame. The model's
         // landing is moved toward it by `measured_landing_weight`.
-        if measured_flipped && self.model_support == measured_support {
-            if let Some(landing) = self.unconfirmed_landing.take() {
+        let landing = self.unconfirmed_landing.take_if(|_| measured_flipped);
+        let w = cfg.measured_landing_weight;
+        if self.model_support == measured_support && w > 0.0 {
+            if let Some(landing) = landing {
                 // The exchange fell τ before this measurement's instant: the previous
                 // measurement moved about the old foot (under the ZMP commanded then)
                 // for dt − τ, and about the new one for τ.
@@ -732,7 +734,6 @@ impl FootstepController {
                 if measured_landing.x.is_finite() && measured_landing.y.is_finite() {
                     let measured_landing =
                         limits.clamp(&measured_landing, measured_support.other());
-                    let w = cfg.measured_landing_weight;
                     self.filter.relocate_model_only(
                         w * (measured_landing.x - landing.x),
                         w * (measured_landing.y - landing.y),
