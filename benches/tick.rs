@@ -56,8 +56,8 @@ fn tick(c: &mut Criterion) {
     });
     group.finish();
 
-    let mut footstep =
-        FootstepController::new(&FootstepConfig::default()).expect("default config is valid");
+    let footstep_config = FootstepConfig::default();
+    let mut footstep = FootstepController::new(&footstep_config).expect("default config is valid");
     let com = ComState {
         x: 0.02,
         vx: 0.25,
@@ -66,13 +66,17 @@ fn tick(c: &mut Criterion) {
     };
     c.bench_function("footstep/update", |b| {
         b.iter(|| {
-            footstep.update(&FootstepInput {
-                command: Command::new(0.5, 0.0, 0.0),
-                measured: *black_box(&com),
-                measured_support: Side::Right,
-                dt: 0.01,
-                executed_exchange: None,
-            })
+            footstep.update(
+                &footstep_config,
+                &FootstepInput {
+                    command: Command::new(0.5, 0.0, 0.0),
+                    measured: *black_box(&com),
+                    measured_support: Side::Right,
+                    dt: 0.01,
+                    executed_exchange: None,
+                    closed_loop: true,
+                },
+            )
         })
     });
 }

@@ -62,39 +62,10 @@ fn plausible(s: &ComState) -> bool {
         && s.vy.abs() <= PLAUSIBLE_VELOCITY
 }
 
+/// The footstep controller's guarantee for every output ([`FootstepOutput::check`]).
 fn check_output(cfg: &FootstepConfig, out: &FootstepOutput) -> Result<(), TestCaseError> {
-    for s in [
-        out.measured,
-        out.filtered,
-        out.predicted,
-        out.achievable,
-        out.nominal,
-    ] {
-        prop_assert!(plausible(&s), "implausible state {s:?} in {out:?}");
-    }
-    for v in [
-        out.amplitude.x,
-        out.amplitude.y,
-        out.amplitude.yaw,
-        out.step_time,
-        out.zmp.x,
-        out.zmp.y,
-        out.footstep.x,
-        out.footstep.y,
-        out.footstep_location.x,
-        out.footstep_location.y,
-        out.nominal_step_time,
-        out.nominal_step_duration,
-        out.blend,
-    ] {
-        prop_assert!(v.is_finite(), "non-finite output in {out:?}");
-    }
-    prop_assert!(out.step_time >= 0.0 && out.step_time <= cfg.max_step_time);
-    prop_assert!(out.amplitude.x.abs() <= cfg.max_sagittal_amplitude() + 1e-3);
-    let z = cfg.zmp_bounds;
-    prop_assert!(out.zmp.x >= z.x_min && out.zmp.x <= z.x_max);
-    prop_assert!(out.zmp.y >= z.y_min && out.zmp.y <= z.y_max);
-    Ok(())
+    out.check(cfg)
+        .map_err(|e| TestCaseError::fail(format!("{e} in {out:?}")))
 }
 
 /// A garbage measurement for the `i`-th tick of a burst.
@@ -209,8 +180,8 @@ fn run_pendulum(case: &PendulumCase) -> Result<usize, TestCaseError> {
     };
     sim.sensor = Sensor::gaussian(*delay, sp, sv, case.seed);
     let cfg = match &sim.walker {
-        capture_step::pendulum_world::walkers::Walker::CaptureStep(w) => *w.controller.config(),
-        capture_step::pendulum_world::walkers::Walker::OpenLoop(w) => *w.controller.config(),
+        capture_step::pendulum_world::walkers::Walker::CaptureStep(w) => w.config,
+        capture_step::pendulum_world::walkers::Walker::OpenLoop(w) => w.config,
     };
     let mut controller = capture_step_core::footstep::FootstepController::new(&cfg).unwrap();
     // The disturbances fall in the first 0.65 s; then 1 s to rejoin and 0.2 s to check.
@@ -244,13 +215,18 @@ fn run_pendulum(case: &PendulumCase) -> Result<usize, TestCaseError> {
         let command_out = sim.walker.tick(&m, &truth);
         let out = *sim.walker.last().unwrap();
         check_output(&cfg, &out)?;
-        let twin = controller.update(&FootstepInput {
-            command: *command,
-            measured: m.com,
-            measured_support: m.support,
-            dt: 0.01,
-            executed_exchange: m.executed_exchange,
-        });
+        let twin = controller.update(
+            &cfg,
+            &FootstepInput {
+                command: *command,
+                measured: m.com,
+                measured_support: m.support,
+                dt: 0.01,
+                executed_exchange: m.executed_exchange,
+                // As the twin's configuration says (the walker's own may be forced).
+                closed_loop: cfg.closed_loop,
+            },
+        );
         check_output(&cfg, &twin)?;
         sim.world.advance(&command_out, sim.dt, push);
         if sim.world.fallen {

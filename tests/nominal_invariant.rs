@@ -47,7 +47,6 @@ fn check_delayed(config: &FootstepConfig, command: Command, delay: usize) {
     let shape = config.shape();
     let clean = command.sanitized();
     while sim.world.steps < start_steps + 1000 {
-        let support_before = sim.world.support;
         let report = sim.tick(None);
         assert!(!sim.world.fallen, "{label}: fell");
         let out = *sim.walker.last().unwrap();
@@ -81,8 +80,7 @@ fn check_delayed(config: &FootstepConfig, command: Command, delay: usize) {
             // duration of the step that just ended.
             let t = w.time - w.last_exchange_age.unwrap();
             if let Some(previous) = last_exchange_time {
-                let nominal =
-                    reference::nominal_step_duration(&shape, &clean, support_before) as f64;
+                let nominal = reference::nominal_step_duration(&shape, &clean) as f64;
                 let e = ((t - previous) - nominal).abs();
                 assert!(e.is_finite(), "{label}: step duration {}", t - previous);
                 worst_duration = worst_duration.max(e);

@@ -1,9 +1,9 @@
 //! The controller's configuration: every parameter, SI units, validated once.
 
 use crate::config_error::{ConfigError, check};
-use crate::estimation::EstimationConfig;
-use crate::footstep::FootstepConfig;
-use crate::motion::MotionConfig;
+use crate::estimation::config::EstimationConfig;
+use crate::footstep::config::FootstepConfig;
+use crate::motion::config::MotionConfig;
 
 /// Every parameter of the controller, one struct per block of the paper's Fig. 1.
 ///
@@ -57,9 +57,7 @@ impl Config {
         // The motion generator must be able to step as fast as the nominal gait: the
         // shortest nominal step (walking in place, 2τ_δ) must not be shorter than
         // 1/max_step_frequency.
-        let shape = self.footstep.shape();
-        let shortest =
-            2.0 * crate::footstep::reference::time_from_apex(&shape, shape.min_lateral_exchange);
+        let shortest = self.footstep.in_place_step_duration();
         if shortest * self.motion.max_step_frequency < 1.0 {
             return Err(check::invalid(
                 "motion.max_step_frequency",

@@ -5,6 +5,7 @@ use core::fmt;
 /// Why a parameter was rejected.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[non_exhaustive]
 pub enum ConfigErrorReason {
     /// The value is NaN or infinite.
     NotFinite,

@@ -17,13 +17,13 @@
 //! | a joint angle NaN, ±inf or beyond ±`joint_angle_limit` | state estimation uses that joint's last good value (0 if none) | `JOINT_ANGLE_INVALID` |
 //! | a joint marked stale in `Sensors::joint_valid` (its servo did not answer) | its angle is ignored, the last good value used | `JOINT_STALE` |
 //! | IMU missing, non-finite, absurd, or repeating the same bits for `stale_tick_limit` ticks (1 s) | the attitude holds (or coasts on the gyro); after `imu_fault_timeout` footstep control falls back to the open-loop gait (A = V̌, T = Ť), which needs no CoM state | `IMU_*`, `OPEN_LOOP_FALLBACK` |
-//!
-//! A simulator that reports a perfectly constant attitude trips `IMU_STALE` after a
-//! second: give simulated IMUs their sensor noise.
 //! | `dt` NaN, below `estimation.min_dt` or above `estimation.max_dt` | the CoM differentiator restarts; the motion phase, the filter's model and Ť advance by one nominal period ρ | `TIME_JUMP` |
 //! | CoM state non-finite or implausible | the predictive filter coasts on its model, or clamps it | `COM_REJECTED`, `COM_CLAMPED` |
 //! | command non-finite or outside [−1, 1]³ | NaN → 0, clamped | `COMMAND_SANITIZED` |
 //! | trunk tilt beyond `fall_tilt` | stop stepping, blend to the halt pose, mode `Fallen` until the trunk is upright again for `fall_recovery_time` | `FALLEN` |
+//!
+//! A simulator that reports a perfectly constant attitude trips `IMU_STALE` after a
+//! second: give simulated IMUs their sensor noise.
 //!
 //! Every flag clears as soon as its cause is gone. No input makes `tick` panic or
 //! return a NaN or out-of-limit target: the motion generator's hard joint limits are the
@@ -33,12 +33,12 @@ use crate::config::{Config, ControllerConfig, StepClock};
 use crate::config_error::ConfigError;
 use crate::estimation::{EstimationInput, StateEstimator};
 use crate::faults::Faults;
-use crate::footstep::{Exchange, FootstepController, FootstepInput, FootstepOutput};
-use crate::joints::Side;
+use crate::footstep::{FootstepController, FootstepInput, FootstepOutput};
 use crate::math;
+use crate::motion::phase::StepRequest;
 use crate::motion::{MotionGenerator, MotionInput};
 use crate::telemetry::Telemetry;
-use crate::types::{Amplitude, Command, JointTargets, Mode, Sensors};
+use crate::types::{Amplitude, Command, Exchange, JointTargets, Mode, Sensors};
 
 /// The Capture Step controller: one [`tick`](Controller::tick) per control cycle.
 ///
@@ -91,12 +91,10 @@ impl Controller {
     /// the [`ConfigError`] that names the parameter and the reason.
     pub fn new(config: &Config) -> Result<Controller, ConfigError> {
         config.validate()?;
-        let mut footstep = FootstepController::new(&config.footstep)?;
-        footstep.set_closed_loop(config.footstep.closed_loop);
         Ok(Controller {
             config: *config,
             estimator: StateEstimator::new(&config.estimation)?,
-            footstep,
+            footstep: FootstepController::new(&config.footstep)?,
             motion: MotionGenerator::new(&config.motion)?,
             mode: Mode::Halt,
             walking_requested: false,
@@ -200,8 +198,6 @@ impl Controller {
         self.command = limit_norm(ramped, limits.command_norm_limit).0;
 
         // Footstep control.
-        self.footstep
-            .set_closed_loop(self.closed_loop_requested && !open_loop_fallback);
         let stepping = matches!(self.mode, Mode::Starting | Mode::Walking | Mode::Stopping);
         // The motion generator's crossing last tick is footstep control's clock for the
         // step: it happened `age` before the last tick, i.e. `age + dt` before this one.
@@ -209,17 +205,18 @@ impl Controller {
             .executed_exchange
             .take()
             .filter(|_| limits.step_clock == StepClock::MotionPhase)
-            .map(|e| Exchange {
-                support: e.support,
-                age: e.age + dt,
-            });
-        let out: FootstepOutput = self.footstep.update(&FootstepInput {
-            command: self.command,
-            measured: estimate.com,
-            measured_support: estimate.support,
-            dt,
-            executed_exchange,
-        });
+            .map(|e| e.aged(dt));
+        let out: FootstepOutput = self.footstep.update(
+            &self.config.footstep,
+            &FootstepInput {
+                command: self.command,
+                measured: estimate.com,
+                measured_support: estimate.support,
+                dt,
+                executed_exchange,
+                closed_loop: self.closed_loop_requested && !open_loop_fallback,
+            },
+        );
         // Footstep control's own flags (its command is already sanitised here).
         faults |= out.faults;
 
@@ -230,23 +227,24 @@ impl Controller {
             Amplitude::ZERO
         };
         let gait_active = matches!(self.mode, Mode::Starting | Mode::Walking);
-        let step_time = motion_step_time(
-            &out,
-            self.motion.upcoming_support_side(),
-            self.motion.time_since_exchange(),
-        );
-        let motion = self.motion.update(&MotionInput {
-            amplitude,
-            step_time,
-            dt,
-            gait_active,
+        // The phase resynchronises with footstep control (motion/phase.rs) and hands
+        // back the exchange it executes.
+        let step_time = self.motion.step_time_for(&StepRequest {
+            support: out.support,
+            step_time: out.step_time,
+            nominal_step_duration: out.nominal_step_duration,
+            open_loop: out.open_loop,
         });
-        if motion.crossed_exchange {
-            self.executed_exchange = Some(Exchange {
-                support: self.motion.upcoming_support_side(),
-                age: motion.time_since_exchange,
-            });
-        }
+        let motion = self.motion.update(
+            &self.config.motion,
+            &MotionInput {
+                amplitude,
+                step_time,
+                dt,
+                gait_active,
+            },
+        );
+        self.executed_exchange = motion.executed_exchange;
 
         // Mode transitions that depend on this tick's motion.
         self.mode = match self.mode {
@@ -297,19 +295,19 @@ impl Controller {
     }
 
     fn update_fall(&mut self, tilt: f32, dt: f32) {
-        let c = &self.config.controller;
+        let limits = &self.config.controller;
         if self.mode == Mode::Fallen {
-            self.upright_time = if tilt < c.fall_recovery_tilt {
+            self.upright_time = if tilt < limits.fall_recovery_tilt {
                 self.upright_time + dt
             } else {
                 0.0
             };
-            if self.upright_time >= c.fall_recovery_time {
+            if self.upright_time >= limits.fall_recovery_time {
                 self.mode = Mode::Halt;
                 self.walking_requested = false;
                 self.upright_time = 0.0;
             }
-        } else if tilt > c.fall_tilt {
+        } else if tilt > limits.fall_tilt {
             self.mode = Mode::Fallen;
             self.upright_time = 0.0;
             self.command = Command::default();
@@ -317,47 +315,17 @@ impl Controller {
     }
 }
 
-/// The step time handed to the motion generator: footstep control's T, or 0 when the
-/// two disagree about the support foot.
-///
-/// T is the time left until the exchange that ends the step on footstep control's
-/// support foot λ; the motion phase implies its own support foot for the half-cycle it
-/// runs next (`upcoming_support`). Around an exchange the two can disagree for a few
-/// ticks: with the measured support foot as the step clock
-/// ([`StepClock::MeasuredSupport`]) after the phase has crossed and before the
-/// measurement shows the touchdown; with either clock when the measured foot came down
-/// before the phase crossed. T then refers to another step than the phase, and the
-/// half-cycle the phase runs is finished at once (T = 0, at the maximum step frequency)
-/// until they agree again. (Running the new half-cycle on its nominal duration instead
-/// was measured on the MuJoCo robot: in place, 8 seeds of 20 s, 0 survived against 6
-/// with T = 0; `docs/paper-notes.md`, C6.)
-///
-/// In open loop (A = V̌, T = Ť) the phase always runs on its own clock, the nominal
-/// duration minus the time since it crossed.
-pub fn motion_step_time(
-    out: &FootstepOutput,
-    upcoming_support: Side,
-    motion_time_since_exchange: f32,
-) -> f32 {
-    if out.open_loop {
-        return (out.nominal_step_duration - motion_time_since_exchange).max(0.0);
-    }
-    if upcoming_support == out.support {
-        out.step_time
-    } else {
-        0.0
-    }
-}
-
 /// The trunk's tilt from vertical (rad) for roll and pitch (Z-Y-X Euler): the angle
 /// between the trunk's z axis and the vertical, acos(cos roll · cos pitch).
 pub fn trunk_tilt(roll: f32, pitch: f32) -> f32 {
-    let c = math::cos(roll) * math::cos(pitch);
-    math::acos(math::clamp(c, -1.0, 1.0))
+    let cos_tilt = math::cos(roll) * math::cos(pitch);
+    math::acos(math::clamp(cos_tilt, -1.0, 1.0))
 }
 
-fn command_is_zero(c: &Command, threshold: f32) -> bool {
-    math::abs(c.x) <= threshold && math::abs(c.y) <= threshold && math::abs(c.yaw) <= threshold
+fn command_is_zero(command: &Command, threshold: f32) -> bool {
+    math::abs(command.x) <= threshold
+        && math::abs(command.y) <= threshold
+        && math::abs(command.yaw) <= threshold
 }
 
 /// Sanitises a command (NaN → 0, each component into [−1, 1]) and scales it to at most
@@ -378,7 +346,7 @@ fn limit_norm(command: Command, norm_limit: f32) -> (Command, bool) {
 }
 
 /// Moves `current` toward `target` by at most the acceleration limits times `dt`.
-fn ramp_command(current: Command, target: Command, c: &ControllerConfig, dt: f32) -> Command {
+fn ramp_command(current: Command, target: Command, limits: &ControllerConfig, dt: f32) -> Command {
     let step = |from: f32, to: f32, rate: f32| {
         let max = rate * dt;
         from + math::clamp(to - from, -max, max)
@@ -387,61 +355,20 @@ fn ramp_command(current: Command, target: Command, c: &ControllerConfig, dt: f32
     // limit while walking backward (or starting to).
     let forward = current.x > 0.0 || (current.x == 0.0 && target.x > 0.0);
     let rate_x = if forward {
-        c.forward_acceleration
+        limits.forward_acceleration
     } else {
-        c.backward_acceleration
+        limits.backward_acceleration
     };
     Command {
         x: step(current.x, target.x, rate_x),
-        y: step(current.y, target.y, c.lateral_acceleration),
-        yaw: step(current.yaw, target.yaw, c.rotational_acceleration),
+        y: step(current.y, target.y, limits.lateral_acceleration),
+        yaw: step(current.yaw, target.yaw, limits.rotational_acceleration),
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn output(support: Side, step_time: f32, since: f32, open_loop: bool) -> FootstepOutput {
-        FootstepOutput {
-            support,
-            step_time,
-            nominal_step_duration: 0.5,
-            nominal_step_time: 0.5 - since,
-            open_loop,
-            ..FootstepOutput::default()
-        }
-    }
-
-    #[test]
-    fn motion_step_time_resynchronises_the_phase_with_footstep_control() {
-        // Agreement: footstep control's T.
-        assert_eq!(
-            motion_step_time(&output(Side::Left, 0.321, 0.1, false), Side::Left, 0.1),
-            0.321
-        );
-        // The foot came down early (footstep control switched 20 ms ago, the phase
-        // crossed 180 ms ago and still runs the old half-cycle): finish it now.
-        assert_eq!(
-            motion_step_time(&output(Side::Left, 0.321, 0.02, false), Side::Right, 0.18),
-            0.0
-        );
-        // The phase crossed 10 ms ago, footstep control has not seen the touchdown: the
-        // two disagree, the half-cycle is hurried until they agree.
-        assert_eq!(
-            motion_step_time(&output(Side::Left, 0.0, 0.45, false), Side::Right, 0.01),
-            0.0
-        );
-        // Open loop: always the phase's own clock.
-        assert!(
-            (motion_step_time(&output(Side::Left, 0.3, 0.1, true), Side::Left, 0.2) - 0.3).abs()
-                < 1e-6
-        );
-        assert_eq!(
-            motion_step_time(&output(Side::Left, 0.3, 0.1, true), Side::Left, 0.7),
-            0.0
-        );
-    }
 
     #[test]
     fn trunk_tilt_combines_roll_and_pitch() {
@@ -453,14 +380,24 @@ mod tests {
 
     #[test]
     fn command_ramp_and_norm() {
-        let c = ControllerConfig::default();
-        let r = ramp_command(Command::default(), Command::new(1.0, -1.0, 1.0), &c, 0.01);
+        let limits = ControllerConfig::default();
+        let r = ramp_command(
+            Command::default(),
+            Command::new(1.0, -1.0, 1.0),
+            &limits,
+            0.01,
+        );
         assert!(
             (r.x - 0.006).abs() < 1e-7
                 && (r.y + 0.006).abs() < 1e-7
                 && (r.yaw - 0.008).abs() < 1e-7
         );
-        let r = ramp_command(Command::default(), Command::new(-1.0, 0.0, 0.0), &c, 0.01);
+        let r = ramp_command(
+            Command::default(),
+            Command::new(-1.0, 0.0, 0.0),
+            &limits,
+            0.01,
+        );
         assert!((r.x + 0.004).abs() < 1e-7);
         let (n, changed) = limit_norm(Command::new(1.0, 1.0, 0.0), 1.0);
         assert!(!changed && (n.x * n.x + n.y * n.y - 1.0).abs() < 1e-6);

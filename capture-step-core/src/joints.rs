@@ -404,14 +404,14 @@ mod tests {
     fn calibration_maps_both_ways() {
         let identity = JointCalibration::default();
         assert_eq!(identity.to_hardware(0.3), 0.3);
-        let c = JointCalibration {
+        let calibration = JointCalibration {
             sign: -1.0,
             offset: 0.25,
         };
         for q in [-1.5f32, -0.1, 0.0, 0.7, 3.0] {
-            let hw = c.to_hardware(q);
+            let hw = calibration.to_hardware(q);
             assert!((hw - (0.25 - q)).abs() < 1e-6);
-            assert!((c.to_generic(hw) - q).abs() < 1e-6);
+            assert!((calibration.to_generic(hw) - q).abs() < 1e-6);
         }
         let bad = JointCalibration {
             sign: 0.0,

@@ -14,6 +14,15 @@
 //!   (Eqs. 1–5), leg lifting and swing (Eqs. 7–12), halt pose, blending and limits;
 //! - [`controller`] — the loop, the modes and the bad-input policy.
 //!
+//! Below the stages lie the words they share — [`types`], [`faults`], [`telemetry`],
+//! [`joints`], [`math`] — and the configuration, [`config`] (each stage's own part in
+//! its `config.rs`: [`footstep::FootstepConfig`], [`motion::MotionConfig`],
+//! [`estimation::EstimationConfig`]). Every `use` points down: [`config`] imports only
+//! the stages' `config.rs` files, no stage imports another, and only the controller
+//! imports the stages themselves. Each stage is one call per
+//! tick, `update(&mut self, cfg, input) -> output`, with the part of the one
+//! [`Config`] the controller owns.
+//!
 //! Everything is `f32`; every transcendental and square root goes through [`math`]
 //! (`libm`, or deterministic `f32` kernels), so the same inputs give bit-identical
 //! outputs on a PC and on a Cortex-M.

@@ -1,9 +1,8 @@
 //! [`Telemetry`]: a `Copy` snapshot of every intermediate of one tick.
 
 use crate::faults::Faults;
-use crate::footstep::StepTimeCase;
 use crate::joints::Side;
-use crate::types::{Amplitude, ComState, Command, Mode, Zmp};
+use crate::types::{Amplitude, ComState, Command, Mode, StepTimeCase, Zmp};
 
 /// Everything needed to plot the paper's Figs. 5, 12 and 14 for one tick. `Copy`, small.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -49,7 +48,7 @@ pub struct Telemetry {
     /// T: step time from footstep control, s.
     pub step_time: f32,
     /// The step time actually handed to the motion generator (T resynchronised with the
-    /// motion phase, see [`crate::controller::motion_step_time`]), s.
+    /// motion phase, see [`crate::motion::phase::resynchronised_step_time`]), s.
     pub motion_step_time: f32,
     /// Ť: nominal step time left, s.
     pub nominal_step_time: f32,

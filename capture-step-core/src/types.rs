@@ -2,7 +2,7 @@
 //! states and commands every stage speaks of. At the bottom of the house: it depends
 //! only on the joint set and the math helpers.
 
-use crate::joints::JointArray;
+use crate::joints::{JointArray, Side};
 use crate::math;
 
 /// The CoM state of one axis relative to the pendulum base: position (m) and velocity (m/s).
@@ -138,11 +138,11 @@ impl Amplitude {
 
     /// ‖A‖∞ = max(|A_x|, |A_y|, |A_ψ|) (used by Eq. 7). NaN components count as 0.
     pub fn inf_norm(&self) -> f32 {
-        let a = math::abs(math::finite_or(self.x, 0.0));
-        let b = math::abs(math::finite_or(self.y, 0.0));
-        let c = math::abs(math::finite_or(self.yaw, 0.0));
-        let ab = if a > b { a } else { b };
-        if ab > c { ab } else { c }
+        let x = math::abs(math::finite_or(self.x, 0.0));
+        let y = math::abs(math::finite_or(self.y, 0.0));
+        let yaw = math::abs(math::finite_or(self.yaw, 0.0));
+        let xy = if x > y { x } else { y };
+        if xy > yaw { xy } else { yaw }
     }
 
     /// Each component made finite (NaN/±∞ → 0: stop in that direction) and clamped
@@ -252,4 +252,44 @@ pub enum Mode {
     Stopping,
     /// The trunk tilted beyond the fall threshold: no stepping, halt pose.
     Fallen,
+}
+
+/// The cases of Eq. (28) / Fig. 10, in the crate's total order (see `footstep::balance::step_time`, Eq. 28).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[non_exhaustive]
+pub enum StepTimeCase {
+    /// Fig. 10a: T = T(s_y), the CoM reaches the lateral exchange location.
+    #[default]
+    LateralExchange,
+    /// Fig. 10b: the sagittal limit ±c_x^max is reached first.
+    SagittalLimit,
+    /// Fig. 10c: s_y is never reached; step at the irregular lateral apex.
+    IrregularApex,
+    /// Fig. 10c: s_y is never reached and no apex lies ahead; step now (T = 0).
+    Immediate,
+    /// Fig. 10d: the CoM tips over the support foot; slow the stepping down.
+    Tipping,
+}
+
+/// A support exchange the motion side (the motion generator, or a world that realises
+/// the commanded steps) executed: footstep control's own clock for the step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Exchange {
+    /// The foot that supports after the exchange.
+    pub support: Side,
+    /// How long before this tick it happened, s (within the last one or two periods).
+    pub age: f32,
+}
+
+impl Exchange {
+    /// The same exchange `dt` s later (its age grown by `dt`, s).
+    pub fn aged(self, dt: f32) -> Exchange {
+        Exchange {
+            support: self.support,
+            age: self.age + dt,
+        }
+    }
 }

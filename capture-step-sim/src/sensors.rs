@@ -12,7 +12,7 @@
 //! latency the footstep controller's `footstep.latency` should compensate.
 
 use crate::robot::MappedJoint;
-use capture_step_core::estimation::attitude::AttitudeSource;
+use capture_step_core::estimation::AttitudeSource;
 use capture_step_core::joints::JOINT_COUNT;
 use capture_step_core::{Config, ImuReading, JointArray, Sensors};
 use rand::{Rng, SeedableRng};

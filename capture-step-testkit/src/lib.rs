@@ -4,10 +4,14 @@
 //! firmware (`examples/mcu-qemu`), so that all of them run bit for bit the same scenario:
 //! - [`synthetic`] — a kinematic robot that turns the controller's targets into sensor
 //!   data (no physics);
-//! - [`golden`] — the golden walk-and-push trace and the FNV-1a-64 hash of its outputs.
+//! - [`golden`] — the golden walk-and-push trace and the FNV-1a-64 hash of its outputs;
+//! - `strategies` (feature `proptest`, host only) — the proptest strategies of the
+//!   workspace's property tests, one copy each.
 #![no_std]
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
 pub mod golden;
+#[cfg(feature = "proptest")]
+pub mod strategies;
 pub mod synthetic;

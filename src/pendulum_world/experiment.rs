@@ -16,9 +16,10 @@ use super::walkers::{
 };
 use super::{PendulumWorld, Push, TickReport, WorldLimits};
 use capture_step_core::ConfigError;
-use capture_step_core::footstep::{Exchange, FootstepConfig, SagittalStepStrategy, reference};
+use capture_step_core::footstep::{FootstepConfig, SagittalStepStrategy, reference};
 use capture_step_core::joints::Side;
 use capture_step_core::types::Command;
+use capture_step_core::types::Exchange;
 
 /// A push direction.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -252,8 +253,8 @@ impl Experiment {
     pub fn cycle_duration(&self) -> f64 {
         let shape = self.config.shape();
         let cmd = self.command.sanitized();
-        (reference::nominal_step_duration(&shape, &cmd, Side::Left)
-            + reference::nominal_step_duration(&shape, &cmd, Side::Right)) as f64
+        // Both steps of a cycle last the nominal step duration.
+        (2.0 * reference::nominal_step_duration(&shape, &cmd)) as f64
     }
 
     /// The push phases: times into the push window (one gait cycle), s.

@@ -14,11 +14,10 @@
 use super::WorldCommand;
 use capture_step_core::ConfigError;
 use capture_step_core::footstep::{
-    self, Exchange, FootstepConfig, FootstepController, FootstepInput, FootstepOutput, balance,
-    lipm,
+    self, FootstepConfig, FootstepController, FootstepInput, FootstepOutput, balance, lipm,
 };
 use capture_step_core::joints::Side;
-use capture_step_core::types::{ComState, Command, Zmp};
+use capture_step_core::types::{ComState, Command, Exchange, Zmp};
 
 /// What the controller is told each tick: the CoM state and the support foot (as
 /// state estimation would report them, possibly delayed and noisy), and the support
@@ -154,13 +153,14 @@ impl Sensor {
     }
 }
 
-fn input(command: Command, m: &Measurement, dt: f32) -> FootstepInput {
+fn input(command: Command, m: &Measurement, dt: f32, closed_loop: bool) -> FootstepInput {
     FootstepInput {
         command,
         measured: m.com,
         measured_support: m.support,
         dt,
         executed_exchange: m.executed_exchange,
+        closed_loop,
     }
 }
 
@@ -191,10 +191,15 @@ impl ZmpRealisation {
 
 /// The stiff-ankle ZMP law: `gain` times the deviation of the measured capture point
 /// from the nominal orbit of `out` (the nominal exchange state, Ť back in time).
-fn ankle_zmp(c: f32, gain: f32, com: &ComState, out: &FootstepOutput) -> [f64; 2] {
-    let nominal_now = lipm::predict(c, &out.nominal, &Zmp::default(), -out.nominal_step_time);
-    let ex = (com.x - nominal_now.x) + (com.vx - nominal_now.vx) / c;
-    let ey = (com.y - nominal_now.y) + (com.vy - nominal_now.vy) / c;
+fn ankle_zmp(pendulum_constant: f32, gain: f32, com: &ComState, out: &FootstepOutput) -> [f64; 2] {
+    let nominal_now = lipm::predict(
+        pendulum_constant,
+        &out.nominal,
+        &Zmp::default(),
+        -out.nominal_step_time,
+    );
+    let ex = (com.x - nominal_now.x) + (com.vx - nominal_now.vx) / pendulum_constant;
+    let ey = (com.y - nominal_now.y) + (com.vy - nominal_now.vy) / pendulum_constant;
     [(gain * ex) as f64, (gain * ey) as f64]
 }
 
@@ -203,6 +208,8 @@ fn ankle_zmp(c: f32, gain: f32, com: &ComState, out: &FootstepOutput) -> [f64; 2
 pub struct CaptureStepWalker {
     /// The footstep controller.
     pub controller: FootstepController,
+    /// Its configuration.
+    pub config: FootstepConfig,
     /// The walking command V̌.
     pub command: Command,
     /// How the world realises the controller's ZMP offset.
@@ -230,10 +237,9 @@ impl CaptureStepWalker {
         zmp: ZmpRealisation,
         ankle_gain: f32,
     ) -> Result<Self, ConfigError> {
-        let mut controller = FootstepController::new(config)?;
-        controller.set_closed_loop(true);
         Ok(CaptureStepWalker {
-            controller,
+            controller: FootstepController::new(config)?,
+            config: *config,
             command,
             zmp,
             ankle_gain,
@@ -244,20 +250,16 @@ impl CaptureStepWalker {
     /// foot, for [`ZmpRealisation::Ankle`] (a stiff ankle is physics: no sensor
     /// latency or noise).
     pub fn tick(&mut self, m: &Measurement, ankle: &ComState) -> WorldCommand {
-        let out = self.controller.update(&input(
-            self.command,
-            m,
-            self.controller.config().control_period,
-        ));
-        let cfg = self.controller.config();
+        let cfg = &self.config;
+        let out = self
+            .controller
+            .update(cfg, &input(self.command, m, cfg.control_period, true));
         // The footstep the amplitude realises, on the support foot footstep control
         // commanded for (the world's, not the delayed measurement's).
-        let step = balance::footstep_from_amplitude(
-            &cfg.shape(),
-            &self.command.sanitized(),
-            out.support,
-            &out.amplitude,
-        );
+        let shape = cfg.shape();
+        let command = self.command.sanitized();
+        let nominal = footstep::reference::reference_trajectory(&shape, &command, out.support);
+        let step = balance::footstep_from_amplitude(&shape, &command, &nominal, &out.amplitude);
         let zmp = match self.zmp {
             ZmpRealisation::Exact => [out.zmp.x as f64, out.zmp.y as f64],
             ZmpRealisation::Ankle => ankle_zmp(cfg.pendulum_constant, self.ankle_gain, ankle, &out),
@@ -276,6 +278,8 @@ impl CaptureStepWalker {
 pub struct OpenLoopWalker {
     /// The footstep controller in open-loop mode (it supplies Ť and the nominal step).
     pub controller: FootstepController,
+    /// Its configuration.
+    pub config: FootstepConfig,
     /// The walking command V̌.
     pub command: Command,
     /// The ankle's gain on the capture-point deviation, 1.
@@ -294,10 +298,9 @@ impl OpenLoopWalker {
         command: Command,
         ankle_gain: f32,
     ) -> Result<Self, ConfigError> {
-        let mut controller = FootstepController::new(config)?;
-        controller.set_closed_loop(false);
         Ok(OpenLoopWalker {
-            controller,
+            controller: FootstepController::new(config)?,
+            config: *config,
             command,
             ankle_gain,
         })
@@ -307,14 +310,12 @@ impl OpenLoopWalker {
     /// foot: the stiff ankle is part of the world's physics and reacts without the
     /// sensor's latency or noise.
     pub fn tick(&mut self, m: &Measurement, ankle: &ComState) -> WorldCommand {
-        let out = self.controller.update(&input(
-            self.command,
-            m,
-            self.controller.config().control_period,
-        ));
-        let c = self.controller.config().pendulum_constant;
+        let cfg = &self.config;
+        let out = self
+            .controller
+            .update(cfg, &input(self.command, m, cfg.control_period, false));
         WorldCommand {
-            zmp: ankle_zmp(c, self.ankle_gain, ankle, &out),
+            zmp: ankle_zmp(cfg.pendulum_constant, self.ankle_gain, ankle, &out),
             step_time: out.step_time as f64,
             footstep: [out.footstep.x as f64, out.footstep.y as f64],
         }

@@ -29,7 +29,7 @@
 //!
 //! Every flag clears on the first tick whose data is good again.
 
-use crate::config_error::{ConfigError, check};
+use super::config::{AttitudeConfig, AttitudeSource};
 use crate::estimation::kinematics::Vec3;
 use crate::math;
 use crate::types::ImuReading;
@@ -38,143 +38,34 @@ use core::ops::{Add, Sub};
 /// Standard gravity, m/s², the unit of the accelerometer plausibility band.
 pub const STANDARD_GRAVITY: f32 = 9.806_65;
 
-/// Which kind of [`ImuReading`] the robot delivers.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub enum AttitudeSource {
-    /// The IMU reports roll and pitch ([`ImuReading::Attitude`]).
-    ImuAttitude,
-    /// Raw gyro + accelerometer ([`ImuReading::Raw`]) through the Mahony filter.
-    GyroAccelerometerFilter,
-}
-
-/// Attitude parameters (`estimation.attitude.*`).
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub struct AttitudeConfig {
-    /// Which reading the robot delivers; a reading of the other kind is rejected.
-    pub source: AttitudeSource,
-    /// Mahony proportional gain k_P, 1/s: the accelerometer pulls the estimate with time
-    /// constant ≈ 1/k_P. The per-tick correction k_P·dt is capped at 1.
-    pub filter_proportional_gain: f32,
-    /// Mahony integral gain k_I, 1/s²: gyro-bias estimation (0 disables it).
-    pub filter_integral_gain: f32,
-    /// Bound of each gyro-bias estimate component, rad/s (anti-windup).
-    pub gyro_bias_limit: f32,
-    /// Largest plausible |gyro| component, rad/s.
-    pub gyro_rate_limit: f32,
-    /// Smallest plausible accelerometer norm, in units of g.
-    pub accel_norm_min_g: f32,
-    /// Largest plausible accelerometer norm, in units of g.
-    pub accel_norm_max_g: f32,
-    /// A bit-identical reading on more than this many consecutive ticks is stale
-    /// (0 disables the detector).
-    pub stale_tick_limit: u32,
-}
-
-impl Default for AttitudeConfig {
-    fn default() -> Self {
-        AttitudeConfig {
-            source: AttitudeSource::ImuAttitude,
-            filter_proportional_gain: 1.0,
-            filter_integral_gain: 0.01,
-            gyro_bias_limit: 0.2,
-            gyro_rate_limit: 35.0,
-            accel_norm_min_g: 0.3,
-            accel_norm_max_g: 3.0,
-            stale_tick_limit: 100,
-        }
-    }
-}
-
-impl AttitudeConfig {
-    /// Checks every parameter; the error names it (`estimation.attitude.*`).
-    pub fn validate(&self) -> Result<(), ConfigError> {
-        check::range(
-            "estimation.attitude.filter_proportional_gain",
-            self.filter_proportional_gain,
-            0.0,
-            100.0,
-        )?;
-        check::range(
-            "estimation.attitude.filter_integral_gain",
-            self.filter_integral_gain,
-            0.0,
-            10.0,
-        )?;
-        check::range(
-            "estimation.attitude.gyro_bias_limit",
-            self.gyro_bias_limit,
-            0.0,
-            1.0,
-        )?;
-        // rad/s: a gyro's full scale is 4–70 rad/s.
-        check::range(
-            "estimation.attitude.gyro_rate_limit",
-            self.gyro_rate_limit,
-            0.1,
-            100.0,
-        )?;
-        check::range(
-            "estimation.attitude.accel_norm_min_g",
-            self.accel_norm_min_g,
-            0.0,
-            1.0,
-        )?;
-        check::range(
-            "estimation.attitude.accel_norm_max_g",
-            self.accel_norm_max_g,
-            1.0,
-            16.0,
-        )?;
-        check::exceeds(
-            "estimation.attitude.accel_norm_max_g",
-            self.accel_norm_max_g,
-            "estimation.attitude.accel_norm_min_g",
-            self.accel_norm_min_g,
-        )?;
-        // 0 disables the detector; otherwise up to 10 min at 100 Hz.
-        if self.stale_tick_limit > 60_000 {
-            return Err(check::invalid(
-                "estimation.attitude.stale_tick_limit",
-                self.stale_tick_limit as f32,
-                "must lie within [0, 60000] ticks",
-            ));
-        }
-        Ok(())
-    }
-}
-
 /// Which faults the IMU showed this tick.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub struct AttitudeFaults {
+pub(crate) struct AttitudeFaults {
     /// The reading (or part of it) was rejected.
-    pub invalid: bool,
+    pub(crate) invalid: bool,
     /// The reading repeated bit-identically for too long.
-    pub stale: bool,
+    pub(crate) stale: bool,
     /// No reading.
-    pub missing: bool,
+    pub(crate) missing: bool,
 }
 
 /// Attitude output of one tick.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub struct AttitudeEstimate {
+pub(crate) struct AttitudeEstimate {
     /// Trunk roll, rad (always finite).
-    pub roll: f32,
+    pub(crate) roll: f32,
     /// Trunk pitch, rad (always finite).
-    pub pitch: f32,
+    pub(crate) pitch: f32,
     /// Faults of this tick.
-    pub faults: AttitudeFaults,
+    pub(crate) faults: AttitudeFaults,
 }
 
 /// The attitude estimator: pass-through of a reported attitude or the Mahony filter.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub struct AttitudeEstimator {
+pub(crate) struct AttitudeEstimator {
     /// Estimated "up" direction (−gravity), unit, trunk frame: the filter state.
     up_in_trunk: Vec3,
     /// Estimated gyro bias, rad/s, trunk frame.
@@ -258,19 +149,21 @@ impl AttitudeEstimator {
     }
 
     /// Current estimate (roll, pitch), rad.
-    pub fn angles(&self) -> (f32, f32) {
+    #[cfg(test)]
+    pub(crate) fn angles(&self) -> (f32, f32) {
         (self.roll, self.pitch)
     }
 
     /// Current gyro-bias estimate, rad/s, trunk frame.
-    pub fn gyro_bias(&self) -> Vec3 {
+    #[cfg(test)]
+    pub(crate) fn gyro_bias(&self) -> Vec3 {
         self.gyro_bias
     }
 
     /// One tick: the trunk attitude θ̂ of the paper (Section 5) from this tick's
     /// reading. `dt` is the tick period in s, or `None` if the estimator rejected it
     /// (see the module docs for the bad-data policy).
-    pub fn update(
+    pub(crate) fn update(
         &mut self,
         cfg: &AttitudeConfig,
         reading: &ImuReading,

@@ -23,12 +23,10 @@
 //! exchange itself creates no velocity spike. An invalid `dt` (≤ min, > max, NaN)
 //! clears the history; the velocity is then 0 until two samples exist again.
 
+use super::config::MAX_VELOCITY_WINDOW;
 use crate::estimation::kinematics::{TiltedPose, Vec3};
 use crate::joints::Side;
 use crate::math;
-
-/// Largest supported velocity window, samples.
-pub const MAX_VELOCITY_WINDOW: usize = 8;
 
 /// A horizontal frame in the ground plane of a tilted pose: origin and x-axis heading,
 /// expressed in the tilted frame `W` of [`crate::estimation::kinematics`].
@@ -108,7 +106,7 @@ struct Sample {
 /// have to be determined by numerical differentiation"), see the module docs.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub struct ComVelocityEstimator {
+pub(crate) struct ComVelocityEstimator {
     samples: [Sample; MAX_VELOCITY_WINDOW],
     len: usize,
 }
@@ -133,24 +131,20 @@ impl ComVelocityEstimator {
     }
 
     /// Forgets the history.
-    pub fn clear(&mut self) {
+    pub(crate) fn clear(&mut self) {
         self.len = 0;
     }
 
-    /// Number of stored samples.
-    pub fn len(&self) -> usize {
-        self.len
-    }
-
     /// Whether no sample is stored.
-    pub fn is_empty(&self) -> bool {
+    #[cfg(test)]
+    pub(crate) fn is_empty(&self) -> bool {
         self.len == 0
     }
 
     /// Appends a position (m, footstep frame) taken `dt` s after the previous one
     /// (ignored for the first sample), keeping the newest `window` samples
     /// (clamped to `2..=MAX_VELOCITY_WINDOW`). The caller guarantees a valid `dt`.
-    pub fn push(&mut self, x: f32, y: f32, dt: f32, window: usize) {
+    pub(crate) fn push(&mut self, x: f32, y: f32, dt: f32, window: usize) {
         let window = window.clamp(2, MAX_VELOCITY_WINDOW);
         for s in self.samples.iter_mut() {
             s.age += dt;
@@ -164,7 +158,7 @@ impl ComVelocityEstimator {
 
     /// Re-expresses the stored history from footstep frame `old` into `new` (both given
     /// in the same tilted frame), so the velocity is continuous across a support exchange.
-    pub fn reexpress(&mut self, old: &FootstepFrame, new: &FootstepFrame) {
+    pub(crate) fn reexpress(&mut self, old: &FootstepFrame, new: &FootstepFrame) {
         for s in self.samples.iter_mut().take(self.len) {
             let (px, py) = old.to_parent(s.x, s.y);
             let (x, y) = new.to_local(px, py);
@@ -175,7 +169,7 @@ impl ComVelocityEstimator {
 
     /// The least-squares slope (ċ_x, ċ_y) of the stored history, m/s; (0, 0) with
     /// fewer than two samples or a degenerate time spread.
-    pub fn velocity(&self) -> (f32, f32) {
+    pub(crate) fn velocity(&self) -> (f32, f32) {
         if self.len < 2 {
             return (0.0, 0.0);
         }

@@ -22,6 +22,7 @@
 //! Cost: six `sin_cos` per leg (the three pitch joints are parallel, so the thigh, shank
 //! and foot directions use the cumulative pitch angles) and two for the tilt.
 
+use super::config::EstimationConfig;
 use crate::joints::{JointArray, LegJoints, Side};
 use crate::math;
 use core::ops::{Add, Sub};
@@ -211,6 +212,20 @@ pub struct KinematicModel {
     pub hip_offset_below_trunk: f32,
     /// Sole centre below the ankle joints along the foot's −z, m.
     pub foot_height: f32,
+}
+
+/// The kinematic model's share of the configuration.
+impl EstimationConfig {
+    /// The link dimensions as a [`KinematicModel`].
+    pub fn kinematic_model(&self) -> KinematicModel {
+        KinematicModel {
+            thigh_length: self.thigh_length,
+            shank_length: self.shank_length,
+            hip_width: self.hip_width,
+            hip_offset_below_trunk: self.hip_offset_below_trunk,
+            foot_height: self.foot_height,
+        }
+    }
 }
 
 /// Pose of one foot in the trunk frame.

@@ -31,134 +31,20 @@
 
 pub mod attitude;
 pub mod com;
+pub(crate) mod config;
 pub mod kinematics;
 pub mod support;
 
-pub use attitude::{AttitudeConfig, AttitudeSource};
+pub use config::{AttitudeConfig, AttitudeSource, EstimationConfig, MAX_VELOCITY_WINDOW};
 
-use crate::config_error::{ConfigError, check};
+use crate::config_error::ConfigError;
 use crate::faults::Faults;
 use crate::joints::{JointArray, Side};
 use crate::math;
 use crate::types::{ComState, ImuReading};
 use attitude::AttitudeEstimator;
-use com::{ComVelocityEstimator, FootstepFrame, MAX_VELOCITY_WINDOW};
-use kinematics::KinematicModel;
+use com::{ComVelocityEstimator, FootstepFrame};
 use support::SupportDetector;
-
-/// Parameters of the state estimation (`estimation.*`). Lengths in m, times in s.
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub struct EstimationConfig {
-    /// Hip pitch axis to knee axis, m.
-    pub thigh_length: f32,
-    /// Knee axis to ankle axis, m.
-    pub shank_length: f32,
-    /// Distance between the hip joints (trunk y), m.
-    pub hip_width: f32,
-    /// Hip joints below the trunk-frame origin, m (trunk −z). Does not change any
-    /// output: everything is measured from the support foot.
-    pub hip_offset_below_trunk: f32,
-    /// Sole centre below the ankle joint (foot −z), m.
-    pub foot_height: f32,
-    /// Offset of the tracked "CoM" point from the hip midpoint along trunk x, m.
-    pub com_offset_x: f32,
-    /// Offset of the tracked "CoM" point from the hip midpoint along trunk y, m.
-    pub com_offset_y: f32,
-    /// Support-exchange hysteresis on the vertical foot distance, m (paper: 5 mm).
-    pub support_hysteresis: f32,
-    /// IMU source, Mahony gains, plausibility band, stale detector.
-    pub attitude: AttitudeConfig,
-    /// Smallest accepted tick period, s (smaller, zero, negative: time jump).
-    pub min_dt: f32,
-    /// Largest accepted tick period, s (larger: time jump).
-    pub max_dt: f32,
-    /// Samples in the least-squares velocity window, `2..=8` (5 = Savitzky–Golay 5).
-    pub velocity_window: usize,
-    /// Largest plausible |joint angle|, rad.
-    pub joint_angle_limit: f32,
-}
-
-impl Default for EstimationConfig {
-    /// The reference robot's kinematic model (NimbRo-OP2, `cap_gait` robotSpec) and the
-    /// paper's 5 mm hysteresis.
-    fn default() -> Self {
-        EstimationConfig {
-            thigh_length: 0.335_59,
-            shank_length: 0.335_59,
-            hip_width: 0.16,
-            hip_offset_below_trunk: 0.0,
-            foot_height: 0.055,
-            com_offset_x: 0.008_95,
-            com_offset_y: 0.0,
-            support_hysteresis: 0.005,
-            attitude: AttitudeConfig::default(),
-            min_dt: 1.0e-4,
-            max_dt: 0.1,
-            velocity_window: 5,
-            joint_angle_limit: 3.2,
-        }
-    }
-}
-
-impl EstimationConfig {
-    /// Checks every parameter; the error names the first bad one (`estimation.*`).
-    pub fn validate(&self) -> Result<(), ConfigError> {
-        check::range("estimation.thigh_length", self.thigh_length, 0.01, 2.0)?;
-        check::range("estimation.shank_length", self.shank_length, 0.01, 2.0)?;
-        check::range("estimation.hip_width", self.hip_width, 0.005, 1.0)?;
-        check::range(
-            "estimation.hip_offset_below_trunk",
-            self.hip_offset_below_trunk,
-            -1.0,
-            1.0,
-        )?;
-        check::range("estimation.foot_height", self.foot_height, 0.0, 1.0)?;
-        check::range("estimation.com_offset_x", self.com_offset_x, -0.5, 0.5)?;
-        check::range("estimation.com_offset_y", self.com_offset_y, -0.5, 0.5)?;
-        check::range(
-            "estimation.support_hysteresis",
-            self.support_hysteresis,
-            0.0,
-            0.1,
-        )?;
-        self.attitude.validate()?;
-        check::range("estimation.min_dt", self.min_dt, 1e-5, 1.0)?;
-        check::range("estimation.max_dt", self.max_dt, 1e-5, 1.0)?;
-        check::not_above(
-            "estimation.min_dt",
-            self.min_dt,
-            "estimation.max_dt",
-            self.max_dt,
-        )?;
-        if !(2..=MAX_VELOCITY_WINDOW).contains(&self.velocity_window) {
-            return Err(check::invalid(
-                "estimation.velocity_window",
-                self.velocity_window as f32,
-                "must lie within [2, 8] samples",
-            ));
-        }
-        check::range(
-            "estimation.joint_angle_limit",
-            self.joint_angle_limit,
-            0.1,
-            2.0 * math::PI + 0.1,
-        )?;
-        Ok(())
-    }
-
-    /// The link dimensions as a [`KinematicModel`].
-    pub fn kinematic_model(&self) -> KinematicModel {
-        KinematicModel {
-            thigh_length: self.thigh_length,
-            shank_length: self.shank_length,
-            hip_width: self.hip_width,
-            hip_offset_below_trunk: self.hip_offset_below_trunk,
-            foot_height: self.foot_height,
-        }
-    }
-}
 
 /// One tick's sensor data.
 #[derive(Clone, Copy, Debug)]
@@ -435,9 +321,9 @@ pub(crate) mod testkit {
         let ankle = add(sole, mulv(rot, [0.0, 0.0, g.foot_height]));
         let r = mulv(&transpose(rot), sub(g.hip(side), ankle));
         let rr = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
-        let c = ((rr - g.thigh * g.thigh - g.shank * g.shank) / (2.0 * g.thigh * g.shank))
+        let cos_knee = ((rr - g.thigh * g.thigh - g.shank * g.shank) / (2.0 * g.thigh * g.shank))
             .clamp(-1.0, 1.0);
-        let knee = libm::acos(c);
+        let knee = libm::acos(cos_knee);
         let ankle_roll = libm::atan2(r[1], r[2]);
         let ux = r[0];
         let uz = libm::sqrt(r[1] * r[1] + r[2] * r[2]);
@@ -551,7 +437,6 @@ mod tests {
 
     /// A single-support scene: `support` flat on the ground at the origin with `yaw`,
     /// the hip midpoint above it, the other foot lifted by `lift`.
-    #[allow(clippy::too_many_arguments)]
     fn standing_scene(
         support: Side,
         yaw: f64,
@@ -1241,56 +1126,6 @@ mod tests {
                     dt: 0.01,
                 },
             ));
-        }
-    }
-
-    fn any_f32() -> impl Strategy<Value = f32> {
-        prop_oneof![
-            4 => -3.5f32..3.5,
-            1 => Just(f32::NAN),
-            1 => Just(f32::INFINITY),
-            1 => Just(f32::NEG_INFINITY),
-            1 => Just(1e30f32),
-            1 => Just(-1e30f32),
-            1 => any::<f32>(),
-        ]
-    }
-
-    fn any_imu() -> impl Strategy<Value = ImuReading> {
-        prop_oneof![
-            (any_f32(), any_f32()).prop_map(|(roll, pitch)| ImuReading::Attitude { roll, pitch }),
-            (
-                proptest::array::uniform3(any_f32()),
-                proptest::array::uniform3(prop_oneof![3 => -30.0f32..30.0, 1 => any_f32()])
-            )
-                .prop_map(|(gyro, accel)| ImuReading::Raw { gyro, accel }),
-            Just(ImuReading::Missing),
-        ]
-    }
-
-    proptest! {
-        /// (e) Arbitrary garbage never panics and never yields a non-finite output,
-        /// for both attitude sources.
-        #[test]
-        fn garbage_never_panics_or_yields_nan(
-            ticks in proptest::collection::vec((proptest::array::uniform12(any_f32()), any_imu(), prop_oneof![3 => 0.0f32..0.05, 1 => any_f32()]), 1..40),
-            raw in any::<bool>(),
-        ) {
-            let mut cfg = EstimationConfig::default();
-            if raw {
-                cfg.attitude.source = AttitudeSource::GyroAccelerometerFilter;
-            }
-            let mut est = StateEstimator::new(&cfg).unwrap();
-            for (legs, imu, dt) in ticks {
-                let mut q = JointArray::splat(0.0f32);
-                for (id, v) in LEG_JOINTS.iter().zip(legs) {
-                    q[*id] = v;
-                }
-                let e = est.update(&cfg, &EstimationInput { joint_valid: &ALL_VALID, joint_angles: &q, imu, dt });
-                for v in [e.com.x, e.com.vx, e.com.y, e.com.vy, e.time_since_exchange, e.trunk_roll, e.trunk_pitch, e.foot_height_difference] {
-                    prop_assert!(v.is_finite());
-                }
-            }
         }
     }
 

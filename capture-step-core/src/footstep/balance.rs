@@ -5,88 +5,65 @@
 //! Z, the step time T, the achievable end-of-step state c', the footstep S' and the
 //! swing amplitude A.
 
+use super::config::{FootstepConfig, SagittalStepStrategy, ZmpBounds};
 use super::lipm::{self, Arrival};
-use super::reference::{self, ReferenceShape};
+use super::reference::{NominalStep, ReferenceShape};
 use crate::joints::Side;
 use crate::math;
-use crate::types::{Amplitude, AxisState, ComState, Command, Zmp};
-
-/// The rectangle the ZMP offset is bounded to (support-foot frame, m).
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-pub struct ZmpBounds {
-    /// Z_x^min, m (≤ 0).
-    pub x_min: f32,
-    /// Z_x^max, m (≥ 0).
-    pub x_max: f32,
-    /// Z_y^min, m (≤ 0).
-    pub y_min: f32,
-    /// Z_y^max, m (≥ 0).
-    pub y_max: f32,
-}
-
-/// How the sagittal footstep is chosen.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-pub enum SagittalStepStrategy {
-    /// Eq. (30) as printed: S'_x = c'_x, the step-symmetry assumption. The default.
-    Symmetric,
-    /// Extension (off by default, see `docs/paper-notes.md`): place the foot so that the
-    /// *next* step, with zero ZMP offset, ends at the nominal exchange location after
-    /// the nominal step duration. Identical to `Symmetric` on the nominal orbit; after
-    /// a push it removes the excess sagittal momentum in one step instead of leaving it
-    /// to the bounded ZMP.
-    NextStepDeadbeat,
-}
+use crate::types::{Amplitude, AxisState, ComState, Command, StepTimeCase, Zmp};
 
 /// Everything balance control needs besides the state.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub struct BalanceParams {
+pub(crate) struct BalanceParams {
     /// The pendulum constant and reference-trajectory shape.
-    pub shape: ReferenceShape,
+    pub(crate) shape: ReferenceShape,
     /// Bounds of the ZMP offset.
-    pub zmp_bounds: ZmpBounds,
+    pub(crate) zmp_bounds: ZmpBounds,
     /// c_x^max: the sagittal CoM distance from the support foot at which a step is due
     /// (Fig. 10b), m; applied symmetrically (±).
-    pub sagittal_com_limit: f32,
+    pub(crate) sagittal_com_limit: f32,
     /// The step time used when the CoM tips over the support foot (Fig. 10d), s.
-    pub tipping_step_time: f32,
+    pub(crate) tipping_step_time: f32,
     /// Upper bound T_max of the step time, s.
-    pub max_step_time: f32,
+    pub(crate) max_step_time: f32,
     /// Largest sagittal distance between the feet, |F_x| ≤ this, m.
-    pub max_sagittal_step: f32,
+    pub(crate) max_sagittal_step: f32,
     /// Smallest lateral distance between the feet (no leg crossing), m.
-    pub min_step_width: f32,
+    pub(crate) min_step_width: f32,
     /// Largest lateral distance between the feet, m.
-    pub max_step_width: f32,
+    pub(crate) max_step_width: f32,
     /// How S'_x is chosen.
-    pub sagittal_step: SagittalStepStrategy,
+    pub(crate) sagittal_step: SagittalStepStrategy,
     /// The tipping guard of Eq. (27) ([`tipping_guarded_lateral_zmp`]) and its margin
     /// (m), or `None` for Eq. (27) as printed.
-    pub tipping_guard_margin: Option<f32>,
+    pub(crate) tipping_guard_margin: Option<f32>,
     /// The horizon floor of Eqs. (27) and (29), s (see [`zmp_offset_to_reach`]).
-    pub zmp_horizon_floor: f32,
+    pub(crate) zmp_horizon_floor: f32,
 }
 
-/// The cases of Eq. (28) / Fig. 10, in the crate's total order (see [`step_time`]).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-pub enum StepTimeCase {
-    /// Fig. 10a: T = T(s_y), the CoM reaches the lateral exchange location.
-    #[default]
-    LateralExchange,
-    /// Fig. 10b: the sagittal limit ±c_x^max is reached first.
-    SagittalLimit,
-    /// Fig. 10c: s_y is never reached; step at the irregular lateral apex.
-    IrregularApex,
-    /// Fig. 10c: s_y is never reached and no apex lies ahead; step now (T = 0).
-    Immediate,
-    /// Fig. 10d: the CoM tips over the support foot; slow the stepping down.
-    Tipping,
+/// Balance control's share of the configuration.
+impl FootstepConfig {
+    /// The parameters of balance control.
+    pub(crate) fn balance_params(&self) -> BalanceParams {
+        BalanceParams {
+            shape: self.shape(),
+            zmp_bounds: self.zmp_bounds,
+            sagittal_com_limit: self.sagittal_com_limit,
+            tipping_step_time: self.tipping_step_time,
+            max_step_time: self.max_step_time,
+            max_sagittal_step: self.max_sagittal_step,
+            min_step_width: self.min_step_width,
+            max_step_width: self.max_step_width,
+            sagittal_step: self.sagittal_step,
+            zmp_horizon_floor: self.zmp_horizon_floor,
+            tipping_guard_margin: if self.lateral_tipping_guard {
+                Some(self.tipping_guard_margin)
+            } else {
+                None
+            },
+        }
+    }
 }
 
 /// A planar offset (m): the footstep S' relative to the end-of-step CoM, or a foot
@@ -171,7 +148,7 @@ pub fn zmp_offset_to_reach(
 
 /// Eq. (27): lateral ZMP offset Z_y, bounded, that takes the CoM to s_y at Ť
 /// (`nominal_exchange` is the lateral part of s: position and velocity).
-pub fn lateral_zmp_offset(
+pub(crate) fn lateral_zmp_offset(
     params: &BalanceParams,
     com: &ComState,
     nominal_exchange: AxisState,
@@ -189,7 +166,7 @@ pub fn lateral_zmp_offset(
 
 /// Eq. (29): sagittal ZMP offset Z_x, bounded, that takes the CoM to s_x at T
 /// (`nominal_exchange` is the sagittal part of s: position and velocity).
-pub fn sagittal_zmp_offset(
+pub(crate) fn sagittal_zmp_offset(
     params: &BalanceParams,
     com: &ComState,
     nominal_exchange: AxisState,
@@ -241,20 +218,20 @@ pub fn tipping_resistant_lateral_zmp(bounds: &ZmpBounds, support: Side) -> f32 {
 ///   least `margin` (m) on the CoM's side of it.
 ///
 /// Returns the lateral ZMP and whether the CoM tips.
-pub fn tipping_guarded_lateral_zmp(
+pub(crate) fn tipping_guarded_lateral_zmp(
     params: &BalanceParams,
     com: &ComState,
     lateral_zmp: f32,
     support: Side,
     margin: f32,
 ) -> (f32, bool) {
-    let c = params.shape.pendulum_constant;
+    let pendulum_constant = params.shape.pendulum_constant;
     let resistant = tipping_resistant_lateral_zmp(&params.zmp_bounds, support);
-    if tips_over_support_foot(c, com, resistant, support) {
+    if tips_over_support_foot(pendulum_constant, com, resistant, support) {
         return (resistant, true);
     }
     let lambda = support.sign();
-    let capture_point = com.y + com.vy / c;
+    let capture_point = com.y + com.vy / pendulum_constant;
     // λ·(ξ − Z) ≥ margin  ⇔  λ·Z ≤ λ·ξ − margin.
     let limit = lambda * capture_point - margin;
     let z = if lambda * lateral_zmp > limit {
@@ -300,31 +277,35 @@ pub fn time_to_sagittal_limit(pendulum_constant: f32, com: &ComState, limit: f32
 /// 3. **SagittalLimit** (10b) replaces the lateral candidate if it is strictly earlier
 ///    ([`time_to_sagittal_limit`], both ±c_x^max; 0 if already beyond and moving out).
 /// 4. T is clamped to [0, T_max]; it is always finite.
-pub fn step_time(
+pub(crate) fn step_time(
     params: &BalanceParams,
     com: &ComState,
     nominal_exchange_y: f32,
     lateral_zmp: f32,
     support: Side,
 ) -> (f32, StepTimeCase) {
-    let c = params.shape.pendulum_constant;
+    let pendulum_constant = params.shape.pendulum_constant;
     let bounded = |t: f32| math::clamp(t, 0.0, params.max_step_time);
-    if tips_over_support_foot(c, com, lateral_zmp, support) {
+    if tips_over_support_foot(pendulum_constant, com, lateral_zmp, support) {
         return (bounded(params.tipping_step_time), StepTimeCase::Tipping);
     }
     let relative = AxisState {
         position: com.y - lateral_zmp,
         velocity: com.vy,
     };
-    let (lateral_time, lateral_case) =
-        match lipm::time_to_position(c, nominal_exchange_y - lateral_zmp, relative) {
-            Arrival::At(t) => (t, StepTimeCase::LateralExchange),
-            Arrival::Never => match lipm::time_to_velocity(c, 0.0, relative) {
-                Arrival::At(t) if t > 0.0 => (t, StepTimeCase::IrregularApex),
-                _ => (0.0, StepTimeCase::Immediate),
-            },
-        };
-    let (t, case) = match time_to_sagittal_limit(c, com, params.sagittal_com_limit) {
+    let (lateral_time, lateral_case) = match lipm::time_to_position(
+        pendulum_constant,
+        nominal_exchange_y - lateral_zmp,
+        relative,
+    ) {
+        Arrival::At(t) => (t, StepTimeCase::LateralExchange),
+        Arrival::Never => match lipm::time_to_velocity(pendulum_constant, 0.0, relative) {
+            Arrival::At(t) if t > 0.0 => (t, StepTimeCase::IrregularApex),
+            _ => (0.0, StepTimeCase::Immediate),
+        },
+    };
+    let (t, case) = match time_to_sagittal_limit(pendulum_constant, com, params.sagittal_com_limit)
+    {
         Some(t_sag) if t_sag < lateral_time => (t_sag, StepTimeCase::SagittalLimit),
         _ => (lateral_time, lateral_case),
     };
@@ -370,7 +351,9 @@ pub fn lateral_step(
 }
 
 /// Eqs. (32)–(34), corrected (see `docs/paper-notes.md`): the swing amplitude for the
-/// footstep S' (relative to c') under command V̌ on `support`:
+/// footstep S' (relative to c') under command V̌ on the support foot λ of `nominal`
+/// (the step of [`reference_trajectory`](super::reference::reference_trajectory), whose
+/// ξ_y enters):
 /// - Eq. (32): A_x = S'_x/σ, the inverse of Eq. (22) (the printed (S'_x/2)·σ does not
 ///   return V̌_x in the nominal case);
 /// - Eq. (33): A_y = V̌_y + λ·(λS'_y − |ξ_y|)/(ω − δ). On a leading step this is the
@@ -381,13 +364,11 @@ pub fn lateral_step(
 pub fn amplitude_from_footstep(
     shape: &ReferenceShape,
     command: &Command,
-    support: Side,
+    nominal: &NominalStep,
     footstep: &Offset2,
 ) -> Amplitude {
-    let lambda = support.sign();
-    let nominal = math::abs(reference::lateral_support_exchange_location(
-        shape, command.y, support,
-    ));
+    let lambda = nominal.support.sign();
+    let nominal = math::abs(nominal.exchange_state.y);
     let lateral_range = shape.max_lateral_exchange - shape.min_lateral_exchange;
     Amplitude {
         x: footstep.x / shape.sagittal_exchange,
@@ -397,18 +378,17 @@ pub fn amplitude_from_footstep(
 }
 
 /// The inverse of [`amplitude_from_footstep`]: the footstep S' (relative to the CoM at
-/// the exchange) that a motion generator realises for amplitude A. Used by the
-/// pendulum world and by the open-loop gait (A = V̌ gives the nominal step).
+/// the exchange) that a motion generator realises for amplitude A under command V̌ on
+/// the support foot of `nominal`. Used by the pendulum world and by the open-loop gait
+/// (A = V̌ gives the nominal step).
 pub fn footstep_from_amplitude(
     shape: &ReferenceShape,
     command: &Command,
-    support: Side,
+    nominal: &NominalStep,
     amplitude: &Amplitude,
 ) -> Offset2 {
-    let lambda = support.sign();
-    let nominal = math::abs(reference::lateral_support_exchange_location(
-        shape, command.y, support,
-    ));
+    let lambda = nominal.support.sign();
+    let nominal = math::abs(nominal.exchange_state.y);
     let lateral_range = shape.max_lateral_exchange - shape.min_lateral_exchange;
     Offset2 {
         x: amplitude.x * shape.sagittal_exchange,
@@ -418,7 +398,7 @@ pub fn footstep_from_amplitude(
 
 /// Applies the step limits to a footstep location F (relative to the support foot):
 /// |F_x| ≤ max step, λF_y ∈ [min width, max width]. NaN maps into the limits.
-pub fn limit_footstep_location(
+pub(crate) fn limit_footstep_location(
     params: &BalanceParams,
     location: Offset2,
     support: Side,
@@ -443,7 +423,11 @@ pub fn limit_footstep_location(
 /// |S'_x| ≤ max sagittal step and λS'_y ∈ [0, max step width] (the foot never lands on
 /// the far side of the CoM). This bounds the amplitude whatever the CoM state:
 /// |A_x| ≤ max step/σ, |A_y| ≤ 1 + max width/(ω − δ). NaN maps into the limits.
-pub fn limit_footstep_reach(params: &BalanceParams, footstep: Offset2, support: Side) -> Offset2 {
+pub(crate) fn limit_footstep_reach(
+    params: &BalanceParams,
+    footstep: Offset2,
+    support: Side,
+) -> Offset2 {
     let lambda = support.sign();
     Offset2 {
         x: math::clamp(
@@ -457,17 +441,19 @@ pub fn limit_footstep_reach(params: &BalanceParams, footstep: Offset2, support: 
 
 /// BALANCECONTROL(s, c, λ) of Algorithm 6.1: Eqs. (27)–(34) in order.
 ///
-/// `nominal_exchange` is s, `nominal_step_time` is Ť (s), `com` the filtered and
-/// latency-compensated CoM state on `support`.
-pub fn balance_control(
+/// `nominal` is the nominal step on the support foot λ (its exchange state is s),
+/// `nominal_step_time` is Ť (s), `com` the filtered and latency-compensated CoM state
+/// on λ.
+pub(crate) fn balance_control(
     params: &BalanceParams,
     command: &Command,
-    nominal_exchange: &ComState,
+    nominal: &NominalStep,
     nominal_step_time: f32,
     com: &ComState,
-    support: Side,
 ) -> BalanceOutput {
-    let c = params.shape.pendulum_constant;
+    let pendulum_constant = params.shape.pendulum_constant;
+    let support = nominal.support;
+    let nominal_exchange = &nominal.exchange_state;
     let zmp_y = lateral_zmp_offset(params, com, nominal_exchange.lateral(), nominal_step_time);
     let zmp_y = match params.tipping_guard_margin {
         Some(margin) => tipping_guarded_lateral_zmp(params, com, zmp_y, support, margin).0,
@@ -478,18 +464,26 @@ pub fn balance_control(
         x: sagittal_zmp_offset(params, com, nominal_exchange.sagittal(), t),
         y: zmp_y,
     };
-    let achievable = lipm::predict(c, com, &zmp, t);
+    let achievable = lipm::predict(pendulum_constant, com, &zmp, t);
     let sagittal = match params.sagittal_step {
         SagittalStepStrategy::Symmetric => symmetric_sagittal_step(&achievable),
         SagittalStepStrategy::NextStepDeadbeat => {
-            let next = support.other();
-            let next_exchange =
-                reference::sagittal_support_exchange_location(&params.shape, command.x);
-            let next_duration = reference::nominal_step_duration(&params.shape, command, next);
-            deadbeat_sagittal_step(c, &achievable, next_exchange, next_duration)
+            // The next step (on the other foot) has the same ξ_x and the same nominal
+            // duration as this one.
+            deadbeat_sagittal_step(
+                pendulum_constant,
+                &achievable,
+                nominal_exchange.x,
+                nominal.step_duration,
+            )
         }
     };
-    let lateral = lateral_step(c, params.shape.lateral_apex_distance, &achievable, support);
+    let lateral = lateral_step(
+        pendulum_constant,
+        params.shape.lateral_apex_distance,
+        &achievable,
+        support,
+    );
     let wanted = Offset2 {
         x: achievable.x + sagittal,
         y: achievable.y + lateral,
@@ -521,7 +515,7 @@ pub fn balance_control(
         footstep,
         footstep_location: location,
         footstep_limited: limited,
-        amplitude: amplitude_from_footstep(&params.shape, command, support, &footstep),
+        amplitude: amplitude_from_footstep(&params.shape, command, nominal, &footstep),
     }
 }
 
@@ -529,13 +523,14 @@ pub fn balance_control(
 mod tests {
     use super::*;
     use crate::footstep::FootstepConfig;
+    use crate::footstep::reference;
     use proptest::prelude::*;
 
     fn params() -> BalanceParams {
         FootstepConfig::default().balance_params()
     }
 
-    fn c() -> f32 {
+    fn pendulum_constant() -> f32 {
         params().shape.pendulum_constant
     }
 
@@ -546,9 +541,9 @@ mod tests {
         ) {
             // s = x(T, c − Z, ċ) + Z (Eq. 14 with the pivot at Z), for the unbounded Z.
             let state = AxisState { position: x, velocity: v };
-            let z = zmp_offset_to_reach(c(), state, AxisState { position: target, velocity: 0.0 }, t, 0.01);
+            let z = zmp_offset_to_reach(pendulum_constant(), state, AxisState { position: target, velocity: 0.0 }, t, 0.01);
             prop_assume!(z.abs() < 2.0);
-            let reached = lipm::position_at(c(), t, AxisState { position: x - z, velocity: v }) + z;
+            let reached = lipm::position_at(pendulum_constant(), t, AxisState { position: x - z, velocity: v }) + z;
             prop_assert!((reached - target).abs() < 2e-4 * (1.0 + z.abs()), "{reached} vs {target} (Z = {z})");
         }
 
@@ -568,18 +563,18 @@ mod tests {
             let p = params();
             let achievable = ComState { x: 0.0, vx: 0.0, y, vy };
             for support in [Side::Left, Side::Right] {
-                let s = lateral_step(c(), p.shape.lateral_apex_distance, &achievable, support);
+                let s = lateral_step(pendulum_constant(), p.shape.lateral_apex_distance, &achievable, support);
                 // After the exchange the CoM is at −S'_y from the new foot with velocity ċ'_y:
                 // its orbital energy equals that of the apex (α, 0) (Eq. 18).
                 let after = AxisState { position: -s, velocity: vy };
-                let e = lipm::orbital_energy(c(), after);
-                let e_apex = lipm::orbital_energy(c(), AxisState { position: p.shape.lateral_apex_distance, velocity: 0.0 });
+                let e = lipm::orbital_energy(pendulum_constant(), after);
+                let e_apex = lipm::orbital_energy(pendulum_constant(), AxisState { position: p.shape.lateral_apex_distance, velocity: 0.0 });
                 prop_assert!((e - e_apex).abs() < 1e-5);
                 prop_assert!(s * support.sign() > 0.0, "the foot goes to the CoM's side");
                 // Moving away from the old foot (towards the new one): the apex comes, at α.
                 if vy * support.sign() > 0.01 {
-                    let t_apex = lipm::time_to_velocity(c(), 0.0, after).time().unwrap();
-                    let apex = lipm::position_at(c(), t_apex, after);
+                    let t_apex = lipm::time_to_velocity(pendulum_constant(), 0.0, after).time().unwrap();
+                    let apex = lipm::position_at(pendulum_constant(), t_apex, after);
                     prop_assert!((apex.abs() - p.shape.lateral_apex_distance).abs() < 1e-4);
                 }
             }
@@ -591,8 +586,9 @@ mod tests {
             let cmd = Command::new(vx, vy, 0.3);
             for support in [Side::Left, Side::Right] {
                 let a = Amplitude { x: ax, y: ay, yaw: 0.3 };
-                let f = footstep_from_amplitude(&shape, &cmd, support, &a);
-                let back = amplitude_from_footstep(&shape, &cmd, support, &f);
+                let nominal = reference::reference_trajectory(&shape, &cmd, support);
+                let f = footstep_from_amplitude(&shape, &cmd, &nominal, &a);
+                let back = amplitude_from_footstep(&shape, &cmd, &nominal, &f);
                 prop_assert!((back.x - ax).abs() < 1e-4 && (back.y - ay).abs() < 1e-4 && back.yaw == 0.3);
             }
         }
@@ -609,20 +605,31 @@ mod tests {
         ] {
             let cmd = Command::new(vx, vy, vyaw);
             for support in [Side::Left, Side::Right] {
-                let n = reference::reference_trajectory(&shape, &cmd, support).exchange_state;
+                let nominal = reference::reference_trajectory(&shape, &cmd, support);
+                let n = nominal.exchange_state;
                 // Nominal: c' = s, S'_x = c'_x (Eq. 30), S'_y from Eq. 31.
                 let footstep = Offset2 {
                     x: n.x,
-                    y: lateral_step(c(), shape.lateral_apex_distance, &n, support),
+                    y: lateral_step(
+                        pendulum_constant(),
+                        shape.lateral_apex_distance,
+                        &n,
+                        support,
+                    ),
                 };
-                let a = amplitude_from_footstep(&shape, &cmd, support, &footstep);
+                let a = amplitude_from_footstep(&shape, &cmd, &nominal, &footstep);
                 assert!(
                     (a.x - vx).abs() < 1e-4 && (a.y - vy).abs() < 1e-4 && a.yaw == vyaw,
                     "{cmd:?} {support:?}: {a:?}"
                 );
                 // The deadbeat extension places the same nominal footstep.
-                let next = reference::nominal_step_duration(&shape, &cmd, support.other());
-                let deadbeat = deadbeat_sagittal_step(c(), &n, shape.sagittal_exchange * vx, next);
+                let next = reference::nominal_step_duration(&shape, &cmd);
+                let deadbeat = deadbeat_sagittal_step(
+                    pendulum_constant(),
+                    &n,
+                    shape.sagittal_exchange * vx,
+                    next,
+                );
                 assert!((deadbeat - n.x).abs() < 1e-4, "{deadbeat} vs {}", n.x);
             }
         }
@@ -638,7 +645,7 @@ mod tests {
     fn eq28_case_a_lateral_exchange() {
         let (s, duration) = nominal_on_right(Command::default());
         // Half-way through the nominal step, on the orbit.
-        let com = lipm::predict(c(), &s, &Zmp::default(), -0.5 * duration);
+        let com = lipm::predict(pendulum_constant(), &s, &Zmp::default(), -0.5 * duration);
         let (t, case) = step_time(&params(), &com, s.y, 0.0, Side::Right);
         assert_eq!(case, StepTimeCase::LateralExchange);
         assert!((t - 0.5 * duration).abs() < 1e-4);
@@ -647,11 +654,11 @@ mod tests {
     #[test]
     fn eq28_case_b_sagittal_limit_first() {
         let (s, duration) = nominal_on_right(Command::default());
-        let mut com = lipm::predict(c(), &s, &Zmp::default(), -0.5 * duration);
+        let mut com = lipm::predict(pendulum_constant(), &s, &Zmp::default(), -0.5 * duration);
         com.vx = 0.8; // racing forward: reaches c_x^max = 0.15 long before s_y
         let (t, case) = step_time(&params(), &com, s.y, 0.0, Side::Right);
         assert_eq!(case, StepTimeCase::SagittalLimit);
-        let expected = lipm::time_to_position(c(), 0.15, com.sagittal())
+        let expected = lipm::time_to_position(pendulum_constant(), 0.15, com.sagittal())
             .time()
             .unwrap();
         assert!((t - expected).abs() < 1e-5);
@@ -683,7 +690,7 @@ mod tests {
         let s_y = 0.1969;
         let (t, case) = step_time(&p, &com, s_y, 0.0, Side::Right);
         assert_eq!(case, StepTimeCase::IrregularApex);
-        let apex = lipm::time_to_velocity(c(), 0.0, com.lateral())
+        let apex = lipm::time_to_velocity(pendulum_constant(), 0.0, com.lateral())
             .time()
             .unwrap();
         assert!((t - apex).abs() < 1e-5 && t > 0.0);
@@ -714,7 +721,7 @@ mod tests {
         assert_eq!(case, StepTimeCase::Tipping);
         assert_eq!(t, p.tipping_step_time);
         // The paper's condition: positive orbital energy while moving toward the foot.
-        assert!(lipm::orbital_energy(c(), com.lateral()) > 0.0);
+        assert!(lipm::orbital_energy(pendulum_constant(), com.lateral()) > 0.0);
         // Mirror on the left foot.
         let mirrored = ComState {
             y: -com.y,
@@ -737,14 +744,24 @@ mod tests {
             x: 0.0,
             vx: 0.0,
             y: 0.2,
-            vy: -0.19 * c(),
+            vy: -0.19 * pendulum_constant(),
         };
-        let xi = com.y + com.vy / c();
+        let xi = com.y + com.vy / pendulum_constant();
         assert!((xi - 0.01).abs() < 1e-5);
-        assert!(tips_over_support_foot(c(), &com, 0.03, Side::Right));
+        assert!(tips_over_support_foot(
+            pendulum_constant(),
+            &com,
+            0.03,
+            Side::Right
+        ));
         let (z, tipping) = tipping_guarded_lateral_zmp(&p, &com, 0.03, Side::Right, margin);
         assert!(!tipping && (z - (xi - margin)).abs() < 1e-6);
-        assert!(!tips_over_support_foot(c(), &com, z, Side::Right));
+        assert!(!tips_over_support_foot(
+            pendulum_constant(),
+            &com,
+            z,
+            Side::Right
+        ));
         // A safe Z_y is left alone.
         assert_eq!(
             tipping_guarded_lateral_zmp(&p, &com, -0.02, Side::Right, margin),
@@ -752,7 +769,7 @@ mod tests {
         );
         // Beyond even the far edge (Z_y^min = −0.03): tipping, and the edge is used.
         let com = ComState {
-            vy: -0.25 * c(),
+            vy: -0.25 * pendulum_constant(),
             ..com
         };
         assert_eq!(
@@ -764,7 +781,7 @@ mod tests {
     #[test]
     fn zero_time_limit_of_eqs_27_and_29_is_defined_and_bounded() {
         let p = params();
-        let c = c();
+        let pendulum_constant = pendulum_constant();
         // On a free pendulum trajectory the offset is zero whatever the time left: the
         // target trajectory continued to the horizon floor is where the CoM goes.
         let start = AxisState {
@@ -772,21 +789,21 @@ mod tests {
             velocity: 0.3,
         };
         for t in [0.0f32, 1e-9, 1e-4, 0.009, 0.05, 0.099, 0.2, 0.5] {
-            let target = lipm::predict_axis(c, t, start);
-            let z = zmp_offset_to_reach(c, start, target, t, p.zmp_horizon_floor);
+            let target = lipm::predict_axis(pendulum_constant, t, start);
+            let z = zmp_offset_to_reach(pendulum_constant, start, target, t, p.zmp_horizon_floor);
             assert!(z.abs() < 1e-4, "t = {t}: Z = {z}");
         }
         // An error of 1 mm asks for at most 1 mm·cosh(Ch)/(cosh(Ch) − 1) (h = horizon
         // floor) as the time left goes to zero, instead of growing without bound.
-        let ch = libm::coshf(c * p.zmp_horizon_floor);
+        let ch = libm::coshf(pendulum_constant * p.zmp_horizon_floor);
         let gain_bound = ch / (ch - 1.0);
         for t in [0.0f32, 1e-6, 0.001, 0.01, 0.05, 0.0999] {
-            let target = lipm::predict_axis(c, t, start);
+            let target = lipm::predict_axis(pendulum_constant, t, start);
             let off = AxisState {
                 position: target.position + 0.001,
                 ..target
             };
-            let z = zmp_offset_to_reach(c, start, off, t, p.zmp_horizon_floor);
+            let z = zmp_offset_to_reach(pendulum_constant, start, off, t, p.zmp_horizon_floor);
             assert!(
                 z.is_finite() && z.abs() <= 0.001 * gain_bound * 1.01,
                 "t = {t}: Z = {z}"

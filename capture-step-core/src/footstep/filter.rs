@@ -4,31 +4,50 @@
 //! - **mx**: a model state, advanced by the LIPM each tick and blended with rx;
 //! - **tx**: mx predicted by the latency l; this is what balance control sees.
 //!
-//! [`PredictiveFilter::update`] and [`PredictiveFilter::latency_prediction`] are Fig. 8
-//! within one support phase, as printed. [`FootstepController`](super::FootstepController)
-//! uses the blend ([`PredictiveFilter::correct`]) but carries mx and predicts tx along
-//! the commanded periods itself, across support exchanges (`docs/paper-notes.md`,
-//! "Latency and the support exchange").
+//! [`FootstepController`](super::FootstepController) uses the blend (Eqs. 24–26,
+//! `PredictiveFilter::correct`) but carries mx and predicts tx along the commanded
+//! periods itself, across support exchanges (`docs/paper-notes.md`, "Latency and the
+//! support exchange"). Fig. 8 within one support phase, as printed
+//! (`PredictiveFilter::update` and `latency_prediction`), is built for the tests only:
+//! they check the blend against it.
 
+use super::config::FootstepConfig;
+#[cfg(test)]
 use super::lipm;
 use crate::math;
-use crate::types::{ComState, Zmp};
+use crate::types::ComState;
+#[cfg(test)]
+use crate::types::Zmp;
 
 /// Parameters of the predictive filter.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub struct FilterParams {
+pub(crate) struct FilterParams {
     /// C, 1/s.
-    pub pendulum_constant: f32,
+    pub(crate) pendulum_constant: f32,
     /// k of Eq. (26): blend gain per unit of ‖rx − mx‖ (1/(m or m/s)).
-    pub gain: f32,
+    pub(crate) gain: f32,
     /// ε of Eq. (25): step-noise suppression time, s.
-    pub step_noise_time: f32,
+    pub(crate) step_noise_time: f32,
     /// l: latency compensated by the prediction tx, s.
-    pub latency: f32,
+    pub(crate) latency: f32,
     /// b_min: the smallest blend factor outside the step-noise window (extension, see
     /// [`blend_factor`]), 1.
-    pub min_blend: f32,
+    pub(crate) min_blend: f32,
+}
+
+/// The predictive filter's share of the configuration.
+impl FootstepConfig {
+    /// The parameters of the predictive filter.
+    pub(crate) fn filter_params(&self) -> FilterParams {
+        FilterParams {
+            pendulum_constant: self.pendulum_constant,
+            gain: self.filter_gain,
+            step_noise_time: self.step_noise_time,
+            latency: self.latency,
+            min_blend: self.filter_min_blend,
+        }
+    }
 }
 
 /// Eq. (25): step-noise suppression f_s = 1 − exp(−max(t_s − ε, 0)² / (2ε²)),
@@ -73,24 +92,25 @@ pub fn blend(measured: &ComState, model: &ComState, b: f32) -> ComState {
     }
 }
 
-/// The filter's output for one tick.
+/// The filter's output for one tick (Fig. 8 as printed; tests only).
+#[cfg(test)]
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub struct FilterOutput {
+pub(crate) struct FilterOutput {
     /// mx after blending, support frame.
-    pub model: ComState,
+    pub(crate) model: ComState,
     /// tx: mx predicted by the latency, support frame. Input of balance control.
-    pub predicted: ComState,
+    pub(crate) predicted: ComState,
     /// The blend factor b used this tick.
-    pub blend: f32,
+    pub(crate) blend: f32,
     /// True if rx was not finite and the model coasted without it.
-    pub measurement_rejected: bool,
+    pub(crate) measurement_rejected: bool,
 }
 
 /// The predictive filter's state.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub struct PredictiveFilter {
+pub(crate) struct PredictiveFilter {
     model: ComState,
     time_since_exchange: f32,
     initialised: bool,
@@ -112,19 +132,20 @@ impl PredictiveFilter {
     }
 
     /// Forgets the model; the next measurement is taken as it is.
-    pub fn reset(&mut self) {
+    pub(crate) fn reset(&mut self) {
         *self = PredictiveFilter::new();
     }
 
     /// Time since the last support exchange t_s, s.
-    pub fn time_since_exchange(&self) -> f32 {
+    #[cfg(test)]
+    pub(crate) fn time_since_exchange(&self) -> f32 {
         self.time_since_exchange
     }
 
     /// Relocation at a support exchange: re-expresses mx in the frame of the new
     /// support foot, which lies at `new_support_origin` (m) in the old support frame,
     /// and restarts t_s. Velocities are unchanged (the frames are parallel).
-    pub fn relocate(&mut self, new_support_origin_x: f32, new_support_origin_y: f32) {
+    pub(crate) fn relocate(&mut self, new_support_origin_x: f32, new_support_origin_y: f32) {
         self.model.x -= new_support_origin_x;
         self.model.y -= new_support_origin_y;
         self.time_since_exchange = 0.0;
@@ -132,7 +153,7 @@ impl PredictiveFilter {
 
     /// Replaces the model state mx (after carrying it along the timeline); a model that
     /// is not initialised stays uninitialised.
-    pub fn set_model(&mut self, model: ComState) {
+    pub(crate) fn set_model(&mut self, model: ComState) {
         if self.initialised {
             self.model = model;
         }
@@ -140,26 +161,27 @@ impl PredictiveFilter {
 
     /// Shifts the model's position by (−x, −y) (m) without touching t_s: a correction
     /// of where the current support foot lies.
-    pub fn relocate_model_only(&mut self, x: f32, y: f32) {
+    pub(crate) fn relocate_model_only(&mut self, x: f32, y: f32) {
         self.model.x -= x;
         self.model.y -= y;
     }
 
     /// Advances t_s by `t` seconds (saturating).
-    pub fn advance_clock(&mut self, t: f32) {
+    pub(crate) fn advance_clock(&mut self, t: f32) {
         if t.is_finite() && t > 0.0 {
             self.time_since_exchange = (self.time_since_exchange + t).min(1.0e3);
         }
     }
 
     /// Restarts t_s (a support exchange was crossed).
-    pub fn restart_clock(&mut self) {
+    pub(crate) fn restart_clock(&mut self) {
         self.time_since_exchange = 0.0;
     }
 
+    #[cfg(test)]
     /// Advances the model state mx by `t` seconds of the LIPM with ZMP offset `zmp`
     /// (Eq. 20), and t_s with it. A model that is not initialised stays as it is.
-    pub fn advance(&mut self, pendulum_constant: f32, zmp: &Zmp, t: f32) {
+    pub(crate) fn advance(&mut self, pendulum_constant: f32, zmp: &Zmp, t: f32) {
         if self.initialised {
             self.model = lipm::predict(pendulum_constant, &self.model, zmp, t);
         }
@@ -170,7 +192,7 @@ impl PredictiveFilter {
     /// with b = clamp(f_s·f_d, 0, 1). The first finite measurement initialises mx. A
     /// non-finite rx is rejected (the model coasts); a model that became non-finite is
     /// replaced by rx (or zero). Returns the blend factor and whether rx was rejected.
-    pub fn correct(&mut self, params: &FilterParams, measured: &ComState) -> (f32, bool) {
+    pub(crate) fn correct(&mut self, params: &FilterParams, measured: &ComState) -> (f32, bool) {
         let measurement_ok = measured.is_finite();
         if !self.initialised || !self.model.is_finite() {
             self.model = if measurement_ok {
@@ -191,14 +213,16 @@ impl PredictiveFilter {
         (b, false)
     }
 
+    #[cfg(test)]
     /// The block tx: mx predicted by the latency l with ZMP offset `zmp`.
-    pub fn latency_prediction(&self, params: &FilterParams, zmp: &Zmp) -> ComState {
+    pub(crate) fn latency_prediction(&self, params: &FilterParams, zmp: &Zmp) -> ComState {
         lipm::predict(params.pendulum_constant, &self.model, zmp, params.latency)
     }
 
+    #[cfg(test)]
     /// One tick of Fig. 8 without a support exchange: advance mx by `dt` (s) under
     /// `zmp`, blend rx in, predict tx.
-    pub fn update(
+    pub(crate) fn update(
         &mut self,
         params: &FilterParams,
         measured: &ComState,
@@ -216,7 +240,7 @@ impl PredictiveFilter {
     }
 
     /// The model state mx.
-    pub fn model(&self) -> &ComState {
+    pub(crate) fn model(&self) -> &ComState {
         &self.model
     }
 }

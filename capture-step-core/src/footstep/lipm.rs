@@ -65,29 +65,29 @@ pub fn orbital_energy(pendulum_constant: f32, state: AxisState) -> f32 {
     0.5 * (state.velocity * state.velocity - cx * cx)
 }
 
-/// The positive real roots u of `a·u² + b·u + c = 0`, in a numerically stable form
-/// (no cancellation, defined when `a = 0`). Returns `(smaller, larger)`, each `None`
+/// The positive real roots u of `a2·u² + a1·u + a0 = 0`, in a numerically stable form
+/// (no cancellation, defined when `a2 = 0`). Returns `(smaller, larger)`, each `None`
 /// when absent.
-fn positive_roots(a: f32, b: f32, c: f32) -> (Option<f32>, Option<f32>) {
-    let scale = math::abs(a).max(math::abs(b)).max(math::abs(c));
+fn positive_roots(a2: f32, a1: f32, a0: f32) -> (Option<f32>, Option<f32>) {
+    let scale = math::abs(a2).max(math::abs(a1)).max(math::abs(a0));
     if scale.is_nan() || scale <= 0.0 || !scale.is_finite() {
         return (None, None);
     }
-    let (a, b, c) = (a / scale, b / scale, c / scale);
+    let (a2, a1, a0) = (a2 / scale, a1 / scale, a0 / scale);
     let mut roots = [f32::NAN; 2];
-    if math::abs(a) < 1e-12 {
-        if math::abs(b) > 1e-12 {
-            roots[0] = -c / b;
+    if math::abs(a2) < 1e-12 {
+        if math::abs(a1) > 1e-12 {
+            roots[0] = -a0 / a1;
         }
     } else {
-        let disc = b * b - 4.0 * a * c;
+        let disc = a1 * a1 - 4.0 * a2 * a0;
         if disc < 0.0 {
             return (None, None);
         }
-        let q = -0.5 * (b + math::sign_or_positive(b) * math::sqrt(disc));
-        roots[0] = q / a;
+        let q = -0.5 * (a1 + math::sign_or_positive(a1) * math::sqrt(disc));
+        roots[0] = q / a2;
         if q != 0.0 {
-            roots[1] = c / q;
+            roots[1] = a0 / q;
         } else {
             roots[1] = roots[0];
         }

@@ -11,359 +11,23 @@
 //! (Eqs. 13–20) the three steps are built on.
 
 pub mod balance;
+pub(crate) mod config;
 pub mod filter;
 pub mod lipm;
 pub mod reference;
 pub(crate) mod timeline;
 
-pub use balance::{BalanceOutput, Offset2, SagittalStepStrategy, StepTimeCase, ZmpBounds};
-pub use lipm::Arrival;
+pub use config::{FootstepConfig, SagittalStepStrategy, ZmpBounds};
 
-use crate::config_error::{ConfigError, check};
+use crate::config_error::ConfigError;
 use crate::faults::Faults;
 use crate::joints::Side;
 use crate::math;
-use crate::types::{Amplitude, ComState, Command, Zmp};
-use balance::BalanceParams;
-use filter::{FilterParams, PredictiveFilter};
-use reference::{NominalStepTimer, ReferenceShape};
+use crate::types::{Amplitude, ComState, Command, Exchange, StepTimeCase, Zmp};
+use balance::Offset2;
+use filter::PredictiveFilter;
+use reference::NominalStepTimer;
 use timeline::{FramedState, Period, StepLimits, Timeline};
-
-/// Every parameter of Footstep Control, SI units, the paper's conventions.
-///
-/// Defaults: the reference robot (NimbRo-OP2, `cap_gait` `config_xs1.yaml`) converted to
-/// the paper's conventions (`docs/paper-notes.md`): C = √3.98, σ from `cap_gait`'s apex
-/// velocity 0.25 m/s. Departures, explained there: c_x^max = 0.15 m (E13), a smallest
-/// step width of 0.30 m (E13b), the filter's blend floor (N1) and the tipping guard (N4).
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub struct FootstepConfig {
-    /// C: pendulum constant of ẍ = C²x (Eq. 13), 1/s. Fitted, not √(g/h).
-    pub pendulum_constant: f32,
-    /// α: lateral apex distance of the reference trajectory (Fig. 7b), m.
-    pub lateral_apex_distance: f32,
-    /// δ: minimal lateral support-exchange distance, m. Must exceed α.
-    pub min_lateral_exchange: f32,
-    /// ω: maximal lateral support-exchange distance (at |V̌_y| = 1), m. ≥ δ.
-    pub max_lateral_exchange: f32,
-    /// σ: sagittal support-exchange displacement at V̌_x = 1 (Fig. 7a), m.
-    pub sagittal_exchange: f32,
-    /// ρ: control period, s.
-    pub control_period: f32,
-    /// l: latency compensated by the predictive filter, s.
-    pub latency: f32,
-    /// k: gain of the deviation factor f_d (Eq. 26), per unit of ‖rx − mx‖.
-    pub filter_gain: f32,
-    /// ε: step-noise suppression time (Eq. 25), s.
-    pub step_noise_time: f32,
-    /// b_min: floor of the deviation factor f_d in the blend b = f_s·clamp(f_d, b_min, 1)
-    /// (extension: keeps the unstable LIPM model from drifting off a noise-free
-    /// measurement; 0 gives the printed filter). See [`filter::blend_factor`].
-    pub filter_min_blend: f32,
-    /// Bounds of the ZMP offset Z (support frame), m.
-    pub zmp_bounds: ZmpBounds,
-    /// Horizon floor h of Eqs. (27) and (29), s: within the last h of a step the ZMP
-    /// aims at the nominal trajectory h ahead instead of at the exchange, which bounds
-    /// its gain on an error (see [`balance::zmp_offset_to_reach`]).
-    pub zmp_horizon_floor: f32,
-    /// c_x^max: sagittal CoM distance at which a step is due (Fig. 10b), m (±).
-    pub sagittal_com_limit: f32,
-    /// Guard Eq. (27) against tipping (Fig. 10d tested about the foot's far edge, and a
-    /// lateral ZMP that would itself tip the CoM limited): see
-    /// [`balance::tipping_guarded_lateral_zmp`]. `false` gives Eq. (27) as printed.
-    pub lateral_tipping_guard: bool,
-    /// The guard's margin: how far (m) the lateral capture point must stay on the CoM's
-    /// side of the lateral ZMP.
-    pub tipping_guard_margin: f32,
-    /// Step time when the CoM tips over the support foot (Fig. 10d), s.
-    pub tipping_step_time: f32,
-    /// T_max: the largest step time ever returned, s (≥ tipping step time).
-    pub max_step_time: f32,
-    /// Largest sagittal distance between the feet, m.
-    pub max_sagittal_step: f32,
-    /// Smallest lateral distance between the feet (no leg crossing), m.
-    pub min_step_width: f32,
-    /// Largest lateral distance between the feet, m.
-    pub max_step_width: f32,
-    /// How the sagittal footstep is chosen (Eq. 30 or the deadbeat extension).
-    pub sagittal_step: SagittalStepStrategy,
-    /// How long (s) the filter's model may stand on the foot of an executed support
-    /// exchange that the measured support foot does not show yet, before the
-    /// measurement is believed (the model is reset to it, flagged). Covers a support
-    /// detection slower than the configured latency.
-    pub exchange_tolerance: f32,
-    /// How far (0 = not at all, 1 = fully) the filter's model is moved, at each support
-    /// exchange the measurement shows, from where the commanded footstep lands to where
-    /// the measurement says the new foot is (the jump of the measured state between the
-    /// two frames). 0 trusts the motion side to realise the footstep exactly (a world
-    /// that does); on a robot whose gait realises steps only approximately, the
-    /// measurement knows better, at the price of its noise.
-    pub measured_landing_weight: f32,
-    /// Closed loop (capture steps) if true; open loop (A = V̌, T = Ť) if false.
-    pub closed_loop: bool,
-}
-
-impl Default for FootstepConfig {
-    fn default() -> Self {
-        let pendulum_constant = math::sqrt(3.98);
-        let (alpha, delta) = (0.1746, 0.1969);
-        // cap_gait's Sigma is the sagittal apex velocity at V̌_x = 1 (0.25 m/s); the
-        // exchange displacement of that symmetric step is v·sinh(Cτ)/C.
-        let tau = math::acosh(delta / alpha) / pendulum_constant;
-        let sagittal_exchange = 0.25 * math::sinh(pendulum_constant * tau) / pendulum_constant;
-        FootstepConfig {
-            pendulum_constant,
-            lateral_apex_distance: alpha,
-            min_lateral_exchange: delta,
-            max_lateral_exchange: 0.225,
-            sagittal_exchange,
-            control_period: 0.01,
-            latency: 0.01,
-            filter_gain: 0.5,
-            step_noise_time: 0.07,
-            filter_min_blend: 0.1,
-            zmp_bounds: ZmpBounds {
-                x_min: -0.06,
-                x_max: 0.06,
-                y_min: -0.03,
-                y_max: 0.03,
-            },
-            zmp_horizon_floor: 0.1,
-            sagittal_com_limit: 0.15,
-            lateral_tipping_guard: true,
-            tipping_guard_margin: 0.01,
-            tipping_step_time: 2.0,
-            max_step_time: 2.0,
-            max_sagittal_step: 0.30,
-            min_step_width: 0.30,
-            max_step_width: 0.50,
-            sagittal_step: SagittalStepStrategy::Symmetric,
-            exchange_tolerance: 0.1,
-            measured_landing_weight: 0.0,
-            closed_loop: true,
-        }
-    }
-}
-
-impl FootstepConfig {
-    /// Checks every parameter and every relation between them; the error names the
-    /// first offending parameter and why.
-    pub fn validate(&self) -> Result<(), ConfigError> {
-        // C = √(g/h): a CoM height between 2.5 cm and 39 m.
-        check::range(
-            "footstep.pendulum_constant",
-            self.pendulum_constant,
-            0.5,
-            20.0,
-        )?;
-        check::range(
-            "footstep.lateral_apex_distance",
-            self.lateral_apex_distance,
-            0.005,
-            1.0,
-        )?;
-        check::range(
-            "footstep.min_lateral_exchange",
-            self.min_lateral_exchange,
-            0.005,
-            1.0,
-        )?;
-        check::exceeds(
-            "footstep.min_lateral_exchange",
-            self.min_lateral_exchange,
-            "footstep.lateral_apex_distance",
-            self.lateral_apex_distance,
-        )?;
-        check::range(
-            "footstep.max_lateral_exchange",
-            self.max_lateral_exchange,
-            0.005,
-            1.0,
-        )?;
-        check::exceeds(
-            "footstep.max_lateral_exchange",
-            self.max_lateral_exchange,
-            "footstep.min_lateral_exchange",
-            self.min_lateral_exchange,
-        )?;
-        // ω − δ divides the lateral amplitude (Eq. 33): 1 mm of it at least.
-        if self.max_lateral_exchange - self.min_lateral_exchange < 1e-3 {
-            return Err(check::invalid(
-                "footstep.max_lateral_exchange",
-                self.max_lateral_exchange,
-                "must exceed footstep.min_lateral_exchange by at least 1 mm (Eq. 33 divides by ω − δ)",
-            ));
-        }
-        // σ divides the sagittal amplitude (Eq. 32).
-        check::range(
-            "footstep.sagittal_exchange",
-            self.sagittal_exchange,
-            0.001,
-            1.0,
-        )?;
-        check::range("footstep.control_period", self.control_period, 1e-4, 0.1)?;
-        check::range("footstep.latency", self.latency, 0.0, 0.5)?;
-        let longest_latency = (timeline::CAPACITY - 4) as f32 * self.control_period;
-        if self.latency > longest_latency {
-            return Err(check::invalid(
-                "footstep.latency",
-                self.latency,
-                "must not exceed 28·footstep.control_period (the commanded past footstep control keeps)",
-            ));
-        }
-        check::range(
-            "footstep.exchange_tolerance",
-            self.exchange_tolerance,
-            self.control_period,
-            1.0,
-        )?;
-        check::range(
-            "footstep.measured_landing_weight",
-            self.measured_landing_weight,
-            0.0,
-            1.0,
-        )?;
-        // k per unit of ‖rx − mx‖ (m, m/s): f_d reaches 1 at 1 cm for k = 100.
-        check::range("footstep.filter_gain", self.filter_gain, 0.0, 100.0)?;
-        check::range("footstep.step_noise_time", self.step_noise_time, 1e-3, 1.0)?;
-        check::range("footstep.filter_min_blend", self.filter_min_blend, 0.0, 1.0)?;
-        // A foot of at most 1 m by 1 m.
-        let z = &self.zmp_bounds;
-        check::range("footstep.zmp_bounds.x_min", z.x_min, -0.5, 0.0)?;
-        check::range("footstep.zmp_bounds.x_max", z.x_max, 0.0, 0.5)?;
-        check::range("footstep.zmp_bounds.y_min", z.y_min, -0.5, 0.0)?;
-        check::range("footstep.zmp_bounds.y_max", z.y_max, 0.0, 0.5)?;
-        check::range(
-            "footstep.zmp_horizon_floor",
-            self.zmp_horizon_floor,
-            self.control_period,
-            1.0,
-        )?;
-        check::range(
-            "footstep.sagittal_com_limit",
-            self.sagittal_com_limit,
-            0.01,
-            1.0,
-        )?;
-        check::range(
-            "footstep.tipping_guard_margin",
-            self.tipping_guard_margin,
-            0.0,
-            0.2,
-        )?;
-        check::range("footstep.max_step_time", self.max_step_time, 0.05, 10.0)?;
-        check::range(
-            "footstep.tipping_step_time",
-            self.tipping_step_time,
-            self.control_period,
-            10.0,
-        )?;
-        check::not_above(
-            "footstep.tipping_step_time",
-            self.tipping_step_time,
-            "footstep.max_step_time",
-            self.max_step_time,
-        )?;
-        check::range(
-            "footstep.max_sagittal_step",
-            self.max_sagittal_step,
-            0.01,
-            2.0,
-        )?;
-        check::range("footstep.min_step_width", self.min_step_width, 0.01, 2.0)?;
-        check::range("footstep.max_step_width", self.max_step_width, 0.01, 2.0)?;
-        check::not_above(
-            "footstep.min_step_width",
-            self.min_step_width,
-            "footstep.max_step_width",
-            self.max_step_width,
-        )?;
-        // The nominal step (walking in place, 2τ_δ) must last at least two control
-        // periods and at most T_max: a shorter one cannot be realised by a sampled loop,
-        // a longer one is never commanded.
-        let shape = self.shape();
-        let in_place = 2.0 * reference::time_from_apex(&shape, shape.min_lateral_exchange);
-        if !(in_place >= 2.0 * self.control_period && in_place <= self.max_step_time) {
-            return Err(check::invalid(
-                "footstep.min_lateral_exchange",
-                self.min_lateral_exchange,
-                "with footstep.lateral_apex_distance and footstep.pendulum_constant gives a nominal step 2·acosh(δ/α)/C outside [2·footstep.control_period, footstep.max_step_time]",
-            ));
-        }
-        // The nominal gait must fit inside the step limits, or A = V̌ could not be realised.
-        if 2.0 * self.sagittal_exchange > self.max_sagittal_step {
-            return Err(check::invalid(
-                "footstep.max_sagittal_step",
-                self.max_sagittal_step,
-                "must be at least 2·footstep.sagittal_exchange (the nominal full step)",
-            ));
-        }
-        if 2.0 * self.min_lateral_exchange < self.min_step_width {
-            return Err(check::invalid(
-                "footstep.min_step_width",
-                self.min_step_width,
-                "must not exceed 2·footstep.min_lateral_exchange (the nominal step width)",
-            ));
-        }
-        if 2.0 * self.max_lateral_exchange > self.max_step_width {
-            return Err(check::invalid(
-                "footstep.max_step_width",
-                self.max_step_width,
-                "must be at least 2·footstep.max_lateral_exchange (the widest nominal step)",
-            ));
-        }
-        Ok(())
-    }
-
-    /// The reference-trajectory shape (C, α, δ, ω, σ).
-    pub fn shape(&self) -> ReferenceShape {
-        ReferenceShape {
-            pendulum_constant: self.pendulum_constant,
-            lateral_apex_distance: self.lateral_apex_distance,
-            min_lateral_exchange: self.min_lateral_exchange,
-            max_lateral_exchange: self.max_lateral_exchange,
-            sagittal_exchange: self.sagittal_exchange,
-        }
-    }
-
-    /// The parameters of balance control.
-    pub fn balance_params(&self) -> BalanceParams {
-        BalanceParams {
-            shape: self.shape(),
-            zmp_bounds: self.zmp_bounds,
-            sagittal_com_limit: self.sagittal_com_limit,
-            tipping_step_time: self.tipping_step_time,
-            max_step_time: self.max_step_time,
-            max_sagittal_step: self.max_sagittal_step,
-            min_step_width: self.min_step_width,
-            max_step_width: self.max_step_width,
-            sagittal_step: self.sagittal_step,
-            zmp_horizon_floor: self.zmp_horizon_floor,
-            tipping_guard_margin: if self.lateral_tipping_guard {
-                Some(self.tipping_guard_margin)
-            } else {
-                None
-            },
-        }
-    }
-
-    /// The parameters of the predictive filter.
-    pub fn filter_params(&self) -> FilterParams {
-        FilterParams {
-            pendulum_constant: self.pendulum_constant,
-            gain: self.filter_gain,
-            step_noise_time: self.step_noise_time,
-            latency: self.latency,
-            min_blend: self.filter_min_blend,
-        }
-    }
-
-    /// The largest |A_x| balance control can return (the sagittal step limit), 1.
-    pub fn max_sagittal_amplitude(&self) -> f32 {
-        self.max_sagittal_step / self.sagittal_exchange
-    }
-}
 
 /// Everything Footstep Control computed in one tick (its result and the intermediates
 /// that the paper's Figs. 12 and 14 plot).
@@ -410,23 +74,73 @@ pub struct FootstepOutput {
     pub faults: Faults,
 }
 
+impl FootstepOutput {
+    /// Checks the guarantee of [`FootstepController::update`] under `cfg`: every state
+    /// within [`PLAUSIBLE_POSITION`] / [`PLAUSIBLE_VELOCITY`], every other value finite,
+    /// T ∈ [0, T_max], |A_x| ≤ [`FootstepConfig::max_sagittal_amplitude`],
+    /// |A_y| ≤ 1 + max_step_width/(ω − δ), |A_ψ| ≤ 1 and Z within `zmp_bounds` (the
+    /// amplitude bounds up to 10⁻³ of rounding). Returns the first broken clause. The
+    /// tests check every output with it; a robot may too.
+    pub fn check(&self, cfg: &FootstepConfig) -> Result<(), &'static str> {
+        let states = [
+            self.measured,
+            self.filtered,
+            self.predicted,
+            self.achievable,
+            self.nominal,
+        ];
+        if !states.iter().all(plausible) {
+            return Err("a CoM state beyond the plausible range");
+        }
+        let values = [
+            self.amplitude.x,
+            self.amplitude.y,
+            self.amplitude.yaw,
+            self.step_time,
+            self.zmp.x,
+            self.zmp.y,
+            self.footstep.x,
+            self.footstep.y,
+            self.footstep_location.x,
+            self.footstep_location.y,
+            self.nominal_step_time,
+            self.nominal_step_duration,
+            self.blend,
+        ];
+        if !values.iter().all(|v| v.is_finite()) {
+            return Err("a non-finite output");
+        }
+        if !(self.step_time >= 0.0 && self.step_time <= cfg.max_step_time) {
+            return Err("T outside [0, max_step_time]");
+        }
+        if math::abs(self.amplitude.x) > cfg.max_sagittal_amplitude() + 1e-3 {
+            return Err("|A_x| above max_sagittal_step / sagittal_exchange");
+        }
+        let lateral_range = cfg.max_lateral_exchange - cfg.min_lateral_exchange;
+        if math::abs(self.amplitude.y) > 1.0 + cfg.max_step_width / lateral_range + 1e-3 {
+            return Err("|A_y| above 1 + max_step_width / (ω − δ)");
+        }
+        if math::abs(self.amplitude.yaw) > 1.0 {
+            return Err("|A_ψ| above 1");
+        }
+        let z = &cfg.zmp_bounds;
+        if !(self.zmp.x >= z.x_min
+            && self.zmp.x <= z.x_max
+            && self.zmp.y >= z.y_min
+            && self.zmp.y <= z.y_max)
+        {
+            return Err("Z outside zmp_bounds");
+        }
+        Ok(())
+    }
+}
+
 /// Plausible CoM positions (m) and velocities (m/s); beyond them a measurement is
 /// clamped (and flagged), and a filter model beyond them is reset to the measurement
 /// (and flagged), so that no later arithmetic can overflow.
 pub const PLAUSIBLE_POSITION: f32 = 5.0;
 /// See [`PLAUSIBLE_POSITION`].
 pub const PLAUSIBLE_VELOCITY: f32 = 20.0;
-
-/// A support exchange the motion side (the motion generator, or a world that realises
-/// the commanded steps) executed: footstep control's own clock for the step.
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub struct Exchange {
-    /// The foot that supports after the exchange.
-    pub support: Side,
-    /// How long before this tick it happened, s (within the last one or two periods).
-    pub age: f32,
-}
 
 /// What footstep control gets each control period.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -445,6 +159,10 @@ pub struct FootstepInput {
     /// `None` when the caller has no motion-side clock: the exchange is then taken
     /// from the measurement (at the instant it describes), as in the paper.
     pub executed_exchange: Option<Exchange>,
+    /// Capture steps (`true`, balance control) or the open-loop gait (`false`: A = V̌,
+    /// T = Ť). The [`Controller`](crate::Controller) decides it each tick (its
+    /// run-time switch, initially `FootstepConfig::closed_loop`, and the IMU fallback).
+    pub closed_loop: bool,
 }
 
 /// Algorithm 6.1, once per control period, with its state: the predictive filter's
@@ -471,14 +189,16 @@ pub struct FootstepInput {
 /// use capture_step_core::types::{ComState, Command};
 /// use capture_step_core::Side;
 ///
-/// let mut controller = FootstepController::new(&FootstepConfig::default())?;
+/// let config = FootstepConfig::default();
+/// let mut controller = FootstepController::new(&config)?;
 /// // Every control period: the CoM state in the support-foot frame, and the support foot.
-/// let out = controller.update(&FootstepInput {
+/// let out = controller.update(&config, &FootstepInput {
 ///     command: Command::new(0.5, 0.0, 0.0),
 ///     measured: ComState { x: 0.0, vx: 0.0, y: 0.19, vy: -0.1 },
 ///     measured_support: Side::Right,
 ///     dt: 0.01,
 ///     executed_exchange: None,
+///     closed_loop: true,
 /// });
 /// // A and T go to the motion generator.
 /// assert!(out.step_time >= 0.0 && out.amplitude.x.is_finite());
@@ -487,7 +207,6 @@ pub struct FootstepInput {
 #[derive(Clone, Copy, Debug)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct FootstepController {
-    config: FootstepConfig,
     filter: PredictiveFilter,
     timer: NominalStepTimer,
     timeline: Timeline,
@@ -507,15 +226,15 @@ pub struct FootstepController {
     /// The previous period's measurement (clamped), in its support frame.
     previous_measurement: ComState,
     last: Option<FootstepOutput>,
-    closed_loop: bool,
 }
 
 impl FootstepController {
-    /// A controller for a validated copy of `config`.
+    /// A controller for `config`, validated here; every [`update`](Self::update) takes
+    /// the same configuration (the caller owns it: the [`Controller`](crate::Controller)
+    /// owns the one `Config`).
     pub fn new(config: &FootstepConfig) -> Result<Self, ConfigError> {
         config.validate()?;
         Ok(FootstepController {
-            config: *config,
             filter: PredictiveFilter::new(),
             timer: NominalStepTimer::default(),
             timeline: Timeline::default(),
@@ -527,23 +246,7 @@ impl FootstepController {
             unconfirmed_landing: None,
             previous_measurement: ComState::default(),
             last: None,
-            closed_loop: config.closed_loop,
         })
-    }
-
-    /// The configuration in use.
-    pub fn config(&self) -> &FootstepConfig {
-        &self.config
-    }
-
-    /// Switches between capture steps (`true`) and the open-loop gait (`false`) at run time.
-    pub fn set_closed_loop(&mut self, closed_loop: bool) {
-        self.closed_loop = closed_loop;
-    }
-
-    /// True when capture steps are on.
-    pub fn closed_loop(&self) -> bool {
-        self.closed_loop
     }
 
     /// Forgets all state (filter, timeline, timer, support); the next tick starts afresh.
@@ -562,26 +265,18 @@ impl FootstepController {
         self.last.as_ref()
     }
 
-    fn step_limits(&self) -> StepLimits {
-        StepLimits {
-            max_sagittal_step: self.config.max_sagittal_step,
-            min_step_width: self.config.min_step_width,
-            max_step_width: self.config.max_step_width,
-        }
-    }
-
-    /// FOOTSTEPCONTROL(V̌, c, λ): one control period (see the type's docs for how the
-    /// latency and the support exchange are handled).
+    /// FOOTSTEPCONTROL(V̌, c, λ): one control period under `cfg` (the configuration the
+    /// controller was built with; see the type's docs for how the latency and the
+    /// support exchange are handled).
     ///
     /// Never panics; every output is finite, T ∈ [0, T_max],
     /// |A_x| ≤ [`FootstepConfig::max_sagittal_amplitude`], and the filter's model stays
     /// within [`PLAUSIBLE_POSITION`] / [`PLAUSIBLE_VELOCITY`].
-    pub fn update(&mut self, input: &FootstepInput) -> FootstepOutput {
-        let cfg = self.config;
+    pub fn update(&mut self, cfg: &FootstepConfig, input: &FootstepInput) -> FootstepOutput {
         let shape = cfg.shape();
         let filter_params = cfg.filter_params();
-        let c = cfg.pendulum_constant;
-        let limits = self.step_limits();
+        let pendulum_constant = cfg.pendulum_constant; // C
+        let limits = StepLimits::of(cfg);
         let latency = cfg.latency;
         let dt = if input.dt > 0.0 && input.dt <= 10.0 * cfg.control_period {
             input.dt
@@ -594,6 +289,8 @@ impl FootstepController {
         let (rx, clamped) = clamp_measurement(&input.measured);
         faults.set_if(Faults::COM_CLAMPED, clamped);
         let measured_support = input.measured_support;
+        // The command's nominal gait, once per period (Eqs. 21–23).
+        let gait = reference::NominalGait::new(&shape, &command);
 
         let mut exchanged = false;
         match self.last {
@@ -607,8 +304,7 @@ impl FootstepController {
                 self.model_age = latency;
                 self.mismatch_time = 0.0;
                 // A step is taken to start now (the start of a walk, as in the paper).
-                let duration = reference::nominal_step_duration(&shape, &command, measured_support);
-                self.timer.restart(duration);
+                self.timer.restart(gait.step_duration);
                 exchanged = true;
             }
             Some(last) => {
@@ -631,9 +327,7 @@ impl FootstepController {
                         };
                         self.timeline.record_exchange(age, self.support);
                         self.support = e.support;
-                        let duration =
-                            reference::nominal_step_duration(&shape, &command, e.support);
-                        self.timer.restart(duration - age);
+                        self.timer.restart(gait.step_duration - age);
                         exchanged = true;
                     }
                 }
@@ -643,9 +337,9 @@ impl FootstepController {
                     com: *self.filter.model(),
                     support: self.model_support,
                 };
-                let crossed = self
-                    .timeline
-                    .integrate(c, &limits, &mut state, from, latency);
+                let crossed =
+                    self.timeline
+                        .integrate(pendulum_constant, &limits, &mut state, from, latency);
                 self.filter.set_model(state.com);
                 self.filter.advance_clock(from - latency);
                 if crossed.is_some() {
@@ -679,9 +373,7 @@ impl FootstepController {
                 if pending.is_none() && self.support != measured_support {
                     // Nothing was executed: the step ended at the measurement's instant.
                     self.support = measured_support;
-                    let duration =
-                        reference::nominal_step_duration(&shape, &command, measured_support);
-                    self.timer.restart(duration - latency);
+                    self.timer.restart(gait.step_duration - latency);
                     exchanged = true;
                 }
                 self.mismatch_time = 0.0;
@@ -724,7 +416,7 @@ impl FootstepController {
                     None => (0.5 * dt, Zmp::default()),
                 };
                 let measured_landing = measured_landing(
-                    c,
+                    pendulum_constant,
                     &self.previous_measurement,
                     &zmp_before,
                     dt - tau,
@@ -763,7 +455,7 @@ impl FootstepController {
             support: self.model_support,
         };
         self.timeline
-            .integrate(c, &limits, &mut predicted, latency, 0.0);
+            .integrate(pendulum_constant, &limits, &mut predicted, latency, 0.0);
         if predicted.support != self.support {
             // The timeline does not reach back far enough (after a reset): take the
             // step at once with the newest footstep.
@@ -788,7 +480,7 @@ impl FootstepController {
         };
 
         let support = self.support;
-        let nominal = reference::reference_trajectory(&shape, &command, support);
+        let nominal = gait.step(&shape, support);
         let nominal_step_time = self.timer.remaining;
         let common = FootstepOutput {
             nominal: nominal.exchange_state,
@@ -809,15 +501,14 @@ impl FootstepController {
             faults,
             ..FootstepOutput::default()
         };
-        let output = if self.closed_loop {
+        let output = if input.closed_loop {
             // BALANCECONTROL.
             let b = balance::balance_control(
                 &cfg.balance_params(),
                 &command,
-                &nominal.exchange_state,
+                &nominal,
                 nominal_step_time,
                 &predicted,
-                support,
             );
             FootstepOutput {
                 amplitude: b.amplitude,
@@ -839,10 +530,11 @@ impl FootstepController {
                 y: command.y,
                 yaw: command.yaw,
             };
-            let footstep = balance::footstep_from_amplitude(&shape, &command, support, &amplitude);
+            let footstep = balance::footstep_from_amplitude(&shape, &command, &nominal, &amplitude);
             let step_time = math::clamp(nominal_step_time, 0.0, cfg.max_step_time);
             // The open-loop gait commands no ZMP; predict the exchange state with Z = 0.
-            let achievable = lipm::predict(c, &predicted, &Zmp::default(), step_time);
+            let achievable =
+                lipm::predict(pendulum_constant, &predicted, &Zmp::default(), step_time);
             FootstepOutput {
                 amplitude,
                 step_time,
@@ -920,69 +612,26 @@ fn clamp_measurement(m: &ComState) -> (ComState, bool) {
 mod tests {
     use super::*;
     use crate::types::AxisState;
+    use capture_step_testkit::strategies::wild_f32;
     use proptest::prelude::*;
 
-    fn weird() -> impl Strategy<Value = f32> {
-        prop_oneof![
-            Just(f32::NAN),
-            Just(f32::INFINITY),
-            Just(f32::NEG_INFINITY),
-            Just(1e30f32),
-            Just(-1e30f32),
-            Just(f32::MAX),
-            Just(f32::MIN_POSITIVE),
-            -10.0f32..10.0,
-            -0.5f32..0.5,
-        ]
-    }
-
     fn check_output(cfg: &FootstepConfig, out: &FootstepOutput) -> Result<(), TestCaseError> {
-        let values = [
-            out.amplitude.x,
-            out.amplitude.y,
-            out.amplitude.yaw,
-            out.step_time,
-            out.zmp.x,
-            out.zmp.y,
-            out.footstep.x,
-            out.footstep.y,
-            out.footstep_location.x,
-            out.footstep_location.y,
-            out.nominal_step_time,
-            out.blend,
-        ];
-        for v in values {
-            prop_assert!(v.is_finite(), "non-finite output in {out:?}");
-        }
-        prop_assert!(out.step_time >= 0.0 && out.step_time <= cfg.max_step_time);
-        prop_assert!(out.amplitude.x.abs() <= cfg.max_sagittal_amplitude() + 1e-3);
-        let lateral_range = cfg.max_lateral_exchange - cfg.min_lateral_exchange;
-        let max_lateral_amplitude = 1.0 + cfg.max_step_width / lateral_range;
-        prop_assert!(out.amplitude.y.abs() <= max_lateral_amplitude + 1e-3);
-        prop_assert!(out.amplitude.yaw.abs() <= 1.0);
-        let z = cfg.zmp_bounds;
-        prop_assert!(
-            out.zmp.x >= z.x_min
-                && out.zmp.x <= z.x_max
-                && out.zmp.y >= z.y_min
-                && out.zmp.y <= z.y_max
-        );
-        Ok(())
+        out.check(cfg)
+            .map_err(|e| TestCaseError::fail(test_std::format!("{e} in {out:?}")))
     }
 
     proptest! {
         #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
         #[test]
         fn adversarial_input_never_panics_nor_yields_nan(
-            inputs in proptest::collection::vec((weird(), weird(), weird(), weird(), weird(), weird(), weird(), any::<bool>(), weird()), 1..40),
+            inputs in proptest::collection::vec((wild_f32(10.0), wild_f32(10.0), wild_f32(10.0), wild_f32(10.0), wild_f32(10.0), wild_f32(10.0), wild_f32(10.0), any::<bool>(), wild_f32(10.0)), 1..40),
             closed_loop in any::<bool>(),
         ) {
             let cfg = FootstepConfig::default();
             let mut ctl = FootstepController::new(&cfg).unwrap();
-            ctl.set_closed_loop(closed_loop);
             for (x, vx, y, vy, cx, cy, cyaw, right, hint) in inputs {
                 let support = if right { Side::Right } else { Side::Left };
-                let out = ctl.update(&FootstepInput { command: Command::new(cx, cy, cyaw), measured: ComState { x, vx, y, vy }, measured_support: support, dt: 0.01, executed_exchange: Some(Exchange { support: support.other(), age: hint }) });
+                let out = ctl.update(&cfg, &FootstepInput { command: Command::new(cx, cy, cyaw), measured: ComState { x, vx, y, vy }, measured_support: support, dt: 0.01, executed_exchange: Some(Exchange { support: support.other(), age: hint }), closed_loop });
                 check_output(&cfg, &out)?;
             }
         }
@@ -993,7 +642,7 @@ mod tests {
             let cfg = FootstepConfig::default();
             let mut ctl = FootstepController::new(&cfg).unwrap();
             for _ in 0..50 {
-                let out = ctl.update(&FootstepInput { command: Command::new(0.5, 0.0, 0.0), measured: ComState { x: 0.0, vx, y: -y, vy }, measured_support: Side::Right, dt: 0.01, executed_exchange: None });
+                let out = ctl.update(&cfg, &FootstepInput { command: Command::new(0.5, 0.0, 0.0), measured: ComState { x: 0.0, vx, y: -y, vy }, measured_support: Side::Right, dt: 0.01, executed_exchange: None, closed_loop: true });
                 check_output(&cfg, &out)?;
             }
         }
@@ -1010,13 +659,17 @@ mod tests {
             vy: -0.1,
         };
         assert!(
-            ctl.update(&FootstepInput {
-                command: Command::default(),
-                measured: good,
-                measured_support: Side::Right,
-                dt: 0.01,
-                executed_exchange: None
-            })
+            ctl.update(
+                &cfg,
+                &FootstepInput {
+                    command: Command::default(),
+                    measured: good,
+                    measured_support: Side::Right,
+                    dt: 0.01,
+                    executed_exchange: None,
+                    closed_loop: true
+                }
+            )
             .faults
             .is_empty()
         );
@@ -1024,39 +677,55 @@ mod tests {
             x: f32::NAN,
             ..good
         };
-        let out = ctl.update(&FootstepInput {
-            command: Command::default(),
-            measured: bad,
-            measured_support: Side::Right,
-            dt: 0.01,
-            executed_exchange: None,
-        });
+        let out = ctl.update(
+            &cfg,
+            &FootstepInput {
+                command: Command::default(),
+                measured: bad,
+                measured_support: Side::Right,
+                dt: 0.01,
+                executed_exchange: None,
+                closed_loop: true,
+            },
+        );
         assert!(out.faults.contains(Faults::COM_REJECTED));
-        let out = ctl.update(&FootstepInput {
-            command: Command::default(),
-            measured: ComState { vx: 1e30, ..good },
-            measured_support: Side::Right,
-            dt: 0.01,
-            executed_exchange: None,
-        });
+        let out = ctl.update(
+            &cfg,
+            &FootstepInput {
+                command: Command::default(),
+                measured: ComState { vx: 1e30, ..good },
+                measured_support: Side::Right,
+                dt: 0.01,
+                executed_exchange: None,
+                closed_loop: true,
+            },
+        );
         assert!(
             out.faults.contains(Faults::COM_CLAMPED) && !out.faults.contains(Faults::COM_REJECTED)
         );
-        let out = ctl.update(&FootstepInput {
-            command: Command::new(f32::NAN, 2.0, 0.0),
-            measured: good,
-            measured_support: Side::Right,
-            dt: 0.01,
-            executed_exchange: None,
-        });
+        let out = ctl.update(
+            &cfg,
+            &FootstepInput {
+                command: Command::new(f32::NAN, 2.0, 0.0),
+                measured: good,
+                measured_support: Side::Right,
+                dt: 0.01,
+                executed_exchange: None,
+                closed_loop: true,
+            },
+        );
         assert!(out.faults.contains(Faults::COMMAND_SANITIZED));
-        let out = ctl.update(&FootstepInput {
-            command: Command::default(),
-            measured: good,
-            measured_support: Side::Right,
-            dt: 0.01,
-            executed_exchange: None,
-        });
+        let out = ctl.update(
+            &cfg,
+            &FootstepInput {
+                command: Command::default(),
+                measured: good,
+                measured_support: Side::Right,
+                dt: 0.01,
+                executed_exchange: None,
+                closed_loop: true,
+            },
+        );
         assert!(out.faults.is_empty());
     }
 
@@ -1135,21 +804,24 @@ mod tests {
     fn open_loop_returns_the_command_and_the_nominal_time() {
         let cfg = FootstepConfig::default();
         let mut ctl = FootstepController::new(&cfg).unwrap();
-        ctl.set_closed_loop(false);
         let cmd = Command::new(0.3, -0.2, 0.1);
         // Far off the nominal orbit: open loop ignores it.
-        let out = ctl.update(&FootstepInput {
-            command: cmd,
-            measured: ComState {
-                x: 0.1,
-                vx: 0.5,
-                y: 0.1,
-                vy: 0.3,
+        let out = ctl.update(
+            &cfg,
+            &FootstepInput {
+                command: cmd,
+                measured: ComState {
+                    x: 0.1,
+                    vx: 0.5,
+                    y: 0.1,
+                    vy: 0.3,
+                },
+                measured_support: Side::Left,
+                dt: 0.01,
+                executed_exchange: None,
+                closed_loop: false,
             },
-            measured_support: Side::Left,
-            dt: 0.01,
-            executed_exchange: None,
-        });
+        );
         assert!(out.open_loop);
         assert_eq!(
             out.amplitude,
@@ -1160,34 +832,41 @@ mod tests {
             }
         );
         assert_eq!(out.step_time, out.nominal_step_time);
-        let out2 = ctl.update(&FootstepInput {
-            command: cmd,
-            measured: ComState {
-                x: 0.1,
-                vx: 0.5,
-                y: 0.1,
-                vy: 0.3,
-            },
-            measured_support: Side::Left,
-            dt: 0.01,
-            executed_exchange: None,
-        });
-        assert!((out.step_time - out2.step_time - cfg.control_period).abs() < 1e-6);
-        // And back to capture steps at run time.
-        ctl.set_closed_loop(true);
-        assert!(
-            !ctl.update(&FootstepInput {
+        let out2 = ctl.update(
+            &cfg,
+            &FootstepInput {
                 command: cmd,
                 measured: ComState {
-                    x: 0.0,
-                    vx: 0.1,
-                    y: -0.2,
-                    vy: 0.0
+                    x: 0.1,
+                    vx: 0.5,
+                    y: 0.1,
+                    vy: 0.3,
                 },
                 measured_support: Side::Left,
                 dt: 0.01,
-                executed_exchange: None
-            })
+                executed_exchange: None,
+                closed_loop: false,
+            },
+        );
+        assert!((out.step_time - out2.step_time - cfg.control_period).abs() < 1e-6);
+        // And back to capture steps at run time.
+        assert!(
+            !ctl.update(
+                &cfg,
+                &FootstepInput {
+                    command: cmd,
+                    measured: ComState {
+                        x: 0.0,
+                        vx: 0.1,
+                        y: -0.2,
+                        vy: 0.0
+                    },
+                    measured_support: Side::Left,
+                    dt: 0.01,
+                    executed_exchange: None,
+                    closed_loop: true
+                }
+            )
             .open_loop
         );
     }

@@ -53,16 +53,97 @@ pub fn time_from_apex(shape: &ReferenceShape, lateral_exchange: f32) -> f32 {
     math::acosh(ratio.max(1.0)) / shape.pendulum_constant
 }
 
-/// The nominal duration Ť (s) of a whole step on `support`: from the previous exchange
-/// distance |ξ_y(V̌, −λ)| in through the apex and out to |ξ_y(V̌, λ)|, τ_prev + τ.
+/// The nominal duration Ť (s) of a whole step: from the previous exchange
+/// distance |ξ_y(V̌, −λ)| in through the apex and out to |ξ_y(V̌, λ)|, τ_prev + τ
+/// (Eqs. 21 and 23; [`NominalGait::step_duration`]).
 ///
 /// Equals the paper's Ť = 2τ when walking in place or straight; differs when walking
 /// sideways, where the leading and trailing steps exchange at different distances
-/// (see `docs/paper-notes.md`, "Nominal step time").
-pub fn nominal_step_duration(shape: &ReferenceShape, command: &Command, support: Side) -> f32 {
-    let previous = lateral_support_exchange_location(shape, command.y, support.other());
-    let next = lateral_support_exchange_location(shape, command.y, support);
-    time_from_apex(shape, previous) + time_from_apex(shape, next)
+/// (see `docs/paper-notes.md`, "Nominal step time"). A step on either foot passes both
+/// exchange distances once, so the duration is the same on either foot.
+pub fn nominal_step_duration(shape: &ReferenceShape, command: &Command) -> f32 {
+    NominalGait::new(shape, command).step_duration
+}
+
+/// The nominal gait of one command V̌ on both feet (Eqs. 21–23): what footstep control
+/// derives from the command once per control period and passes down, so that no stage
+/// recomputes ξ_y or τ.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct NominalGait {
+    /// ξ_x = V̌_x·σ (Eq. 22), m: the sagittal exchange location, the same on either foot.
+    pub sagittal_exchange: f32,
+    /// ξ_y while the left foot supports (Eq. 21), m, support frame (negative).
+    pub lateral_exchange_left: f32,
+    /// ξ_y while the right foot supports (Eq. 21), m, support frame (positive).
+    pub lateral_exchange_right: f32,
+    /// τ(ξ_y) on the left foot (Eq. 23), s.
+    pub time_from_apex_left: f32,
+    /// τ(ξ_y) on the right foot (Eq. 23), s.
+    pub time_from_apex_right: f32,
+    /// Ť at the start of a step, τ_prev + τ = τ_left + τ_right, s: the same on either
+    /// foot.
+    pub step_duration: f32,
+}
+
+impl NominalGait {
+    /// Eqs. (21)–(23) for command V̌ on both feet: two ξ_y, two τ (one `acosh` each).
+    pub fn new(shape: &ReferenceShape, command: &Command) -> NominalGait {
+        let lateral_exchange_left = lateral_support_exchange_location(shape, command.y, Side::Left);
+        let lateral_exchange_right =
+            lateral_support_exchange_location(shape, command.y, Side::Right);
+        let time_from_apex_left = time_from_apex(shape, lateral_exchange_left);
+        let time_from_apex_right = time_from_apex(shape, lateral_exchange_right);
+        NominalGait {
+            sagittal_exchange: sagittal_support_exchange_location(shape, command.x),
+            lateral_exchange_left,
+            lateral_exchange_right,
+            time_from_apex_left,
+            time_from_apex_right,
+            step_duration: time_from_apex_left + time_from_apex_right,
+        }
+    }
+
+    /// ξ_y (Eq. 21, m, support frame) while `support` supports.
+    pub fn lateral_exchange(&self, support: Side) -> f32 {
+        match support {
+            Side::Left => self.lateral_exchange_left,
+            Side::Right => self.lateral_exchange_right,
+        }
+    }
+
+    /// τ (Eq. 23, s) of a step on `support`.
+    pub fn time_from_apex(&self, support: Side) -> f32 {
+        match support {
+            Side::Left => self.time_from_apex_left,
+            Side::Right => self.time_from_apex_right,
+        }
+    }
+
+    /// Eq. (23): the nominal support-exchange state s on `support` (REFERENCETRAJECTORY
+    /// of Algorithm 6.1); see [`reference_trajectory`].
+    pub fn step(&self, shape: &ReferenceShape, support: Side) -> NominalStep {
+        let pendulum_constant = shape.pendulum_constant;
+        let xi_x = self.sagittal_exchange;
+        let xi_y = self.lateral_exchange(support);
+        let step_duration = self.step_duration;
+        let half = 0.5 * pendulum_constant * step_duration;
+        // coth(half) with half ≥ C·τ_δ > 0 for a validated shape.
+        let coth = math::cosh(half) / math::sinh(half).max(1e-6);
+        let alpha = shape.lateral_apex_distance;
+        let lateral_speed = pendulum_constant * math::sqrt((xi_y * xi_y - alpha * alpha).max(0.0));
+        NominalStep {
+            exchange_state: ComState {
+                x: xi_x,
+                vx: pendulum_constant * xi_x * coth,
+                y: xi_y,
+                vy: support.sign() * lateral_speed,
+            },
+            time_from_apex: self.time_from_apex(support),
+            step_duration,
+            support,
+        }
+    }
 }
 
 /// The nominal end-of-step state s and the nominal step duration.
@@ -76,6 +157,8 @@ pub struct NominalStep {
     pub time_from_apex: f32,
     /// Ť at the start of the step: τ_prev + τ, s.
     pub step_duration: f32,
+    /// λ: the support foot the step is on.
+    pub support: Side,
 }
 
 /// Eq. (23): the nominal support-exchange state s for command V̌ on `support`
@@ -83,52 +166,33 @@ pub struct NominalStep {
 ///
 /// ṡ_x is the *end-of-step* velocity of the symmetric sagittal step of duration Ť,
 /// C·ξ_x·coth(C·Ť/2); the paper prints C·ξ_x·csch(Cτ), the mid-stance velocity
-/// (see `docs/paper-notes.md`). Balance control does not use ṡ_x.
+/// (see `docs/paper-notes.md`). Balance control does not use ṡ_x. Footstep control
+/// computes the [`NominalGait`] once per period and takes the step from it.
 pub fn reference_trajectory(
     shape: &ReferenceShape,
     command: &Command,
     support: Side,
 ) -> NominalStep {
-    let c = shape.pendulum_constant;
-    let xi_x = sagittal_support_exchange_location(shape, command.x);
-    let xi_y = lateral_support_exchange_location(shape, command.y, support);
-    let tau = time_from_apex(shape, xi_y);
-    let previous = lateral_support_exchange_location(shape, command.y, support.other());
-    let step_duration = time_from_apex(shape, previous) + tau;
-    let half = 0.5 * c * step_duration;
-    // coth(half) with half ≥ C·τ_δ > 0 for a validated shape.
-    let coth = math::cosh(half) / math::sinh(half).max(1e-6);
-    let alpha = shape.lateral_apex_distance;
-    let lateral_speed = c * math::sqrt((xi_y * xi_y - alpha * alpha).max(0.0));
-    NominalStep {
-        exchange_state: ComState {
-            x: xi_x,
-            vx: c * xi_x * coth,
-            y: xi_y,
-            vy: support.sign() * lateral_speed,
-        },
-        time_from_apex: tau,
-        step_duration,
-    }
+    NominalGait::new(shape, command).step(shape, support)
 }
 
 /// The nominal step time Ť: set to the nominal step duration at each support exchange
 /// and decremented by the control period in every tick (Section 6.2), floored at 0.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub struct NominalStepTimer {
+pub(crate) struct NominalStepTimer {
     /// Ť, the nominal time left in the current step, s.
-    pub remaining: f32,
+    pub(crate) remaining: f32,
 }
 
 impl NominalStepTimer {
     /// Restarts the timer at a support exchange.
-    pub fn restart(&mut self, step_duration: f32) {
+    pub(crate) fn restart(&mut self, step_duration: f32) {
         self.remaining = step_duration.max(0.0);
     }
 
     /// Decrements Ť by one control period `dt` (s), never below 0.
-    pub fn decrement(&mut self, dt: f32) {
+    pub(crate) fn decrement(&mut self, dt: f32) {
         self.remaining = (self.remaining - dt).max(0.0);
     }
 }
@@ -220,7 +284,7 @@ mod tests {
         for &vy in &[-1.0f32, -0.5, 0.0, 0.5, 1.0] {
             for side in [Side::Left, Side::Right] {
                 let cmd = Command::new(0.0, vy, 0.0);
-                let t = nominal_step_duration(&s, &cmd, side);
+                let t = nominal_step_duration(&s, &cmd);
                 // Start: the CoM at the previous exchange distance, moving inward.
                 let prev = lateral_support_exchange_location(&s, vy, side.other()).abs();
                 let v0 = -side.sign() * 1.995 * math::sqrt(prev * prev - 0.1746f32 * 0.1746);
@@ -234,7 +298,7 @@ mod tests {
             }
         }
         // In place: Ť = 2τ = 0.50 s for the reference robot.
-        let t0 = nominal_step_duration(&s, &Command::default(), Side::Left);
+        let t0 = nominal_step_duration(&s, &Command::default());
         assert!((t0 - 0.5).abs() < 0.005);
     }
 
@@ -251,7 +315,7 @@ mod tests {
 
     #[test]
     fn command_sanitizing() {
-        let c = Command::new(f32::NAN, 3.0, -f32::INFINITY).sanitized();
-        assert_eq!(c, Command::new(0.0, 1.0, -1.0));
+        let command = Command::new(f32::NAN, 3.0, -f32::INFINITY).sanitized();
+        assert_eq!(command, Command::new(0.0, 1.0, -1.0));
     }
 }

@@ -19,10 +19,8 @@ use crate::joints::Side;
 use crate::math;
 use crate::types::{ComState, Zmp};
 
-/// How many control periods the timeline remembers (at ρ = 10 ms, 0.32 s). The
-/// configured latency must fit inside it with room to spare (validated in
-/// `FootstepConfig::validate`).
-pub const CAPACITY: usize = 32;
+use super::config::FootstepConfig;
+use super::config::TIMELINE_CAPACITY as CAPACITY;
 
 /// Rounding allowance on ages (sums of f32 durations), s.
 const AGE_EPSILON: f32 = 1e-6;
@@ -41,6 +39,15 @@ pub(crate) struct StepLimits {
 }
 
 impl StepLimits {
+    /// The step limits of a configuration.
+    pub(crate) fn of(cfg: &FootstepConfig) -> StepLimits {
+        StepLimits {
+            max_sagittal_step: cfg.max_sagittal_step,
+            min_step_width: cfg.min_step_width,
+            max_step_width: cfg.max_step_width,
+        }
+    }
+
     /// A foot position F relative to the foot `support` brought within the limits
     /// (NaN maps into them).
     pub(crate) fn clamp(&self, location: &Offset2, support: Side) -> Offset2 {

@@ -143,6 +143,7 @@ pub fn arm_joints_from_interface(arm: &ArmInterface) -> ArmJoints {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use capture_step_testkit::strategies::wild_f32;
     use proptest::prelude::*;
 
     // ---- An independent serial forward kinematics (f64, libm) -------------------------
@@ -397,23 +398,11 @@ mod tests {
         }
     }
 
-    fn wild_f32() -> impl Strategy<Value = f32> {
-        prop_oneof![
-            4 => -1.0f32..1.0,
-            1 => Just(f32::NAN),
-            1 => Just(f32::INFINITY),
-            1 => Just(f32::NEG_INFINITY),
-            1 => Just(1.0e30f32),
-            1 => Just(-3.0e38f32),
-            1 => any::<f32>(),
-        ]
-    }
-
     proptest! {
         #[test]
         fn any_interface_input_gives_finite_joints(
-            a in wild_f32(), b in wild_f32(), c in wild_f32(),
-            d in wild_f32(), e in wild_f32(), f in wild_f32()
+            a in wild_f32(1.0), b in wild_f32(1.0), c in wild_f32(1.0),
+            d in wild_f32(1.0), e in wild_f32(1.0), f in wild_f32(1.0)
         ) {
             let q = leg_joints_from_interface(&leg(a, b, c, d, e, f));
             for v in [q.hip_yaw, q.hip_roll, q.hip_pitch, q.knee, q.ankle_pitch, q.ankle_roll] {

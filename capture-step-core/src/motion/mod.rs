@@ -15,115 +15,23 @@
 //! Cost per tick: one `sin`, at most two `cos` (Eq. 9), two `sin_cos` (Eq. 1), four
 //! `acos` (Eq. 2 for the legs and arms), and about 300 flops.
 
+pub(crate) mod config;
 pub mod halt;
 pub mod leg_interface;
 pub mod phase;
 pub mod primitives;
 
+pub use config::{MIN_SWING_WINDOW_CONFIG, MotionConfig};
+
 use crate::config_error::{ConfigError, check};
 use crate::joints::{JointArray, JointId, Side};
 use crate::math::{self, PI};
-use crate::types::Amplitude;
-use halt::{HaltPose, InterfaceLimits, Interval, JointLimits};
+use crate::types::{Amplitude, Exchange};
 use leg_interface::{
     ArmInterface, LegInterface, arm_joints_from_interface, leg_joints_from_interface,
 };
-use phase::{advance_phase, sanitize_phase, support_side};
+use phase::{StepRequest, advance_phase, sanitize_phase, support_side};
 use primitives::{arm_swing_pitch, left_leg_phase, leg_lift_with_sine, leg_swing, unit_swing};
-
-/// Motion Generator configuration. Paper symbols are given for each parameter.
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-pub struct MotionConfig {
-    /// K1: leg-extension push during support (dimensionless η, ≥ 0; Eq. 7).
-    pub support_push_height: f32,
-    /// K2: leg-extension lift during swing, the step height (dimensionless η, ≥ 0; Eq. 7).
-    pub swing_lift_height: f32,
-    /// K3: extra support push per unit ‖A‖∞ (η per unit amplitude, ≥ 0; Eq. 7).
-    pub support_push_gain: f32,
-    /// K4: extra swing lift per unit ‖A‖∞ (η per unit amplitude, ≥ 0; Eq. 7).
-    pub swing_lift_gain: f32,
-    /// K5: leg-roll swing per unit lateral amplitude A_y (rad, ≥ 0; Eq. 10).
-    pub lateral_swing_gain: f32,
-    /// K6: leg-roll pushout per unit |A_y| (rad, ≥ 0; Eq. 10).
-    pub lateral_pushout_gain: f32,
-    /// K7: leg-roll pushout per unit |A_ψ| (rad, ≥ 0; Eq. 10).
-    pub rotational_pushout_gain: f32,
-    /// K8: leg-pitch swing per unit sagittal amplitude A_x (rad, ≥ 0; Eq. 11).
-    pub sagittal_swing_gain: f32,
-    /// K9: leg-yaw swing per unit rotational amplitude A_ψ (rad, ≥ 0; Eq. 12).
-    pub rotational_swing_gain: f32,
-    /// K10: leg-yaw "V" pushout (toes out) per unit |A_ψ| (rad, ≥ 0; Eq. 12).
-    pub rotational_v_pushout_gain: f32,
-    /// K_μ0: leg phase at which the swing starts (rad, in (−π, π); Eq. 9).
-    pub swing_start_phase: f32,
-    /// K_μ1: leg phase at which the swing ends (rad, in (−π, π), > K_μ0 + 0.1; Eq. 9).
-    pub swing_end_phase: f32,
-    /// Largest step frequency (steps/s; one step = π of phase; in (0, 10]).
-    pub max_step_frequency: f32,
-    /// Nominal step frequency (steps/s, ≤ max), used when the step time is NaN.
-    pub nominal_step_frequency: f32,
-    /// Arm pitch swing per unit A_x (rad, ≥ 0).
-    pub arm_swing_gain: f32,
-    /// Bound on each amplitude component (dimensionless, > 0); larger commands saturate.
-    pub max_amplitude: f32,
-    /// Largest change of each applied amplitude component per second (1/s, > 0). Bounds
-    /// the joint-target rate when A jumps; the default 4/s moves A by 1 in 0.25 s (half
-    /// a step at 2 steps/s). Set it high to pass A through unfiltered.
-    pub amplitude_rate_limit: f32,
-    /// Halt ↔ gait blend progress per second (1/s, > 0): the blend takes 1/rate s.
-    pub gait_blend_rate: f32,
-    /// Longest tick period honoured (s, in (0, 1]); a longer `dt` counts as this.
-    pub max_tick_period: f32,
-    /// Head yaw held while walking (rad, positive = look left).
-    pub head_yaw: f32,
-    /// Head pitch held while walking (rad, positive = look down).
-    pub head_pitch: f32,
-    /// The halt (standing) pose, interface space.
-    pub halt_pose: HaltPose,
-    /// Soft limits, interface space.
-    pub soft_limits: InterfaceLimits,
-    /// Hard per-joint limits (rad).
-    pub joint_limits: JointLimits,
-}
-
-impl Default for MotionConfig {
-    /// The reference robot's open-loop gait (reference-robot.md, "Gait (open loop)");
-    /// the amplitude bound and rate, blend rate, tick bound and head angles are this
-    /// crate's own choices.
-    fn default() -> Self {
-        MotionConfig {
-            support_push_height: 0.0,
-            swing_lift_height: 0.06,
-            support_push_gain: 0.0,
-            swing_lift_gain: 0.035,
-            lateral_swing_gain: 0.15,
-            lateral_pushout_gain: 0.07,
-            rotational_pushout_gain: 0.01,
-            sagittal_swing_gain: 0.2,
-            rotational_swing_gain: 0.25,
-            rotational_v_pushout_gain: 0.05,
-            swing_start_phase: 0.6,
-            swing_end_phase: PI - 0.25,
-            max_step_frequency: 2.4,
-            nominal_step_frequency: 2.0,
-            arm_swing_gain: 0.2,
-            max_amplitude: 2.0,
-            amplitude_rate_limit: 4.0,
-            gait_blend_rate: 1.0,
-            max_tick_period: 0.05,
-            head_yaw: 0.0,
-            head_pitch: 0.0,
-            halt_pose: HaltPose::default(),
-            soft_limits: InterfaceLimits::default(),
-            joint_limits: JointLimits::default(),
-        }
-    }
-}
-
-/// Smallest swing window K_μ1 − K_μ0 a configuration may have (rad).
-pub const MIN_SWING_WINDOW_CONFIG: f32 = 0.1;
 
 macro_rules! joint_limit_names {
     ($prefix:literal; $($joint:ident),* $(,)?) => {
@@ -144,254 +52,10 @@ const JOINT_MAX_NAMES: [&str; crate::joints::JOINT_COUNT] = joint_limit_names!("
     LeftShoulderPitch, LeftShoulderRoll, LeftElbow, RightShoulderPitch, RightShoulderRoll,
     RightElbow, HeadYaw, HeadPitch);
 
-fn check_interval(
-    min_name: &'static str,
-    max_name: &'static str,
-    interval: &Interval,
-    lo: f32,
-    hi: f32,
-) -> Result<(), ConfigError> {
-    check::range(min_name, interval.min, lo, hi)?;
-    check::range(max_name, interval.max, lo, hi)?;
-    check::not_above(min_name, interval.min, max_name, interval.max)?;
-    Ok(())
-}
-
-fn check_open_phase(name: &'static str, value: f32) -> Result<f32, ConfigError> {
-    check::range(name, value, -PI, PI)?;
-    if value <= -PI || value >= PI {
-        return Err(check::invalid(
-            name,
-            value,
-            "must lie strictly inside (−π, π)",
-        ));
-    }
-    Ok(value)
-}
-
 impl MotionConfig {
     /// Checks every parameter; the error names the first offending one.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        // Leg extension η is a fraction of the leg length: heights and gains up to 1/2.
-        check::range(
-            "motion.support_push_height",
-            self.support_push_height,
-            0.0,
-            0.5,
-        )?;
-        check::range("motion.swing_lift_height", self.swing_lift_height, 0.0, 0.5)?;
-        check::range("motion.support_push_gain", self.support_push_gain, 0.0, 0.5)?;
-        check::range("motion.swing_lift_gain", self.swing_lift_gain, 0.0, 0.5)?;
-        // Angles per unit amplitude: at most 1 rad (57°) per unit.
-        check::range(
-            "motion.lateral_swing_gain",
-            self.lateral_swing_gain,
-            0.0,
-            1.0,
-        )?;
-        check::range(
-            "motion.lateral_pushout_gain",
-            self.lateral_pushout_gain,
-            0.0,
-            1.0,
-        )?;
-        check::range(
-            "motion.rotational_pushout_gain",
-            self.rotational_pushout_gain,
-            0.0,
-            1.0,
-        )?;
-        check::range(
-            "motion.sagittal_swing_gain",
-            self.sagittal_swing_gain,
-            0.0,
-            1.0,
-        )?;
-        check::range(
-            "motion.rotational_swing_gain",
-            self.rotational_swing_gain,
-            0.0,
-            1.0,
-        )?;
-        check::range(
-            "motion.rotational_v_pushout_gain",
-            self.rotational_v_pushout_gain,
-            0.0,
-            1.0,
-        )?;
-        let start = check_open_phase("motion.swing_start_phase", self.swing_start_phase)?;
-        let end = check_open_phase("motion.swing_end_phase", self.swing_end_phase)?;
-        check::exceeds(
-            "motion.swing_end_phase",
-            end,
-            "motion.swing_start_phase",
-            start,
-        )?;
-        if end - start < MIN_SWING_WINDOW_CONFIG {
-            return Err(check::invalid(
-                "motion.swing_end_phase",
-                end,
-                "must exceed motion.swing_start_phase by at least 0.1 rad",
-            ));
-        }
-        check::range(
-            "motion.max_step_frequency",
-            self.max_step_frequency,
-            0.1,
-            10.0,
-        )?;
-        check::range(
-            "motion.nominal_step_frequency",
-            self.nominal_step_frequency,
-            0.1,
-            10.0,
-        )?;
-        check::not_above(
-            "motion.nominal_step_frequency",
-            self.nominal_step_frequency,
-            "motion.max_step_frequency",
-            self.max_step_frequency,
-        )?;
-        check::range("motion.arm_swing_gain", self.arm_swing_gain, 0.0, 1.0)?;
-        check::range("motion.max_amplitude", self.max_amplitude, 0.1, 10.0)?;
-        // A changes by 1 in at most 10 s, at least 1 ms.
-        check::range(
-            "motion.amplitude_rate_limit",
-            self.amplitude_rate_limit,
-            0.1,
-            1000.0,
-        )?;
-        // The halt ↔ gait blend takes between 10 ms and 20 s.
-        check::range("motion.gait_blend_rate", self.gait_blend_rate, 0.05, 100.0)?;
-        check::range("motion.max_tick_period", self.max_tick_period, 1e-3, 1.0)?;
-        check::range("motion.head_yaw", self.head_yaw, -PI, PI)?;
-        check::range("motion.head_pitch", self.head_pitch, -PI, PI)?;
-
-        let s = &self.soft_limits;
-        let big = 2.0 * PI;
-        check_interval(
-            "motion.soft_limits.leg_extension.min",
-            "motion.soft_limits.leg_extension.max",
-            &s.leg_extension,
-            0.0,
-            1.0,
-        )?;
-        check_interval(
-            "motion.soft_limits.leg_roll_outward.min",
-            "motion.soft_limits.leg_roll_outward.max",
-            &s.leg_roll_outward,
-            -big,
-            big,
-        )?;
-        check_interval(
-            "motion.soft_limits.leg_pitch.min",
-            "motion.soft_limits.leg_pitch.max",
-            &s.leg_pitch,
-            -big,
-            big,
-        )?;
-        check_interval(
-            "motion.soft_limits.leg_yaw_outward.min",
-            "motion.soft_limits.leg_yaw_outward.max",
-            &s.leg_yaw_outward,
-            -big,
-            big,
-        )?;
-        check_interval(
-            "motion.soft_limits.foot_roll_outward.min",
-            "motion.soft_limits.foot_roll_outward.max",
-            &s.foot_roll_outward,
-            -big,
-            big,
-        )?;
-        check_interval(
-            "motion.soft_limits.foot_pitch.min",
-            "motion.soft_limits.foot_pitch.max",
-            &s.foot_pitch,
-            -big,
-            big,
-        )?;
-        check_interval(
-            "motion.soft_limits.arm_extension.min",
-            "motion.soft_limits.arm_extension.max",
-            &s.arm_extension,
-            0.0,
-            1.0,
-        )?;
-        check_interval(
-            "motion.soft_limits.arm_roll_outward.min",
-            "motion.soft_limits.arm_roll_outward.max",
-            &s.arm_roll_outward,
-            -big,
-            big,
-        )?;
-        check_interval(
-            "motion.soft_limits.arm_pitch.min",
-            "motion.soft_limits.arm_pitch.max",
-            &s.arm_pitch,
-            -big,
-            big,
-        )?;
-
-        // The halt pose must lie within the soft limits (else standing is already clipped).
-        let h = &self.halt_pose;
-        let within = |name: &'static str, v: f32, i: &Interval, why: &'static str| {
-            check::finite(name, v)?;
-            if v >= i.min && v <= i.max {
-                Ok(())
-            } else {
-                Err(check::invalid(name, v, why))
-            }
-        };
-        within(
-            "motion.halt_pose.leg_extension",
-            h.leg_extension,
-            &s.leg_extension,
-            "must lie within motion.soft_limits.leg_extension (min and max)",
-        )?;
-        within(
-            "motion.halt_pose.leg_roll_outward",
-            h.leg_roll_outward,
-            &s.leg_roll_outward,
-            "must lie within motion.soft_limits.leg_roll_outward (min and max)",
-        )?;
-        within(
-            "motion.halt_pose.leg_pitch",
-            h.leg_pitch,
-            &s.leg_pitch,
-            "must lie within motion.soft_limits.leg_pitch (min and max)",
-        )?;
-        within(
-            "motion.halt_pose.foot_roll_outward",
-            h.foot_roll_outward,
-            &s.foot_roll_outward,
-            "must lie within motion.soft_limits.foot_roll_outward (min and max)",
-        )?;
-        within(
-            "motion.halt_pose.foot_pitch",
-            h.foot_pitch,
-            &s.foot_pitch,
-            "must lie within motion.soft_limits.foot_pitch (min and max)",
-        )?;
-        within(
-            "motion.halt_pose.arm_extension",
-            h.arm_extension,
-            &s.arm_extension,
-            "must lie within motion.soft_limits.arm_extension (min and max)",
-        )?;
-        within(
-            "motion.halt_pose.arm_roll_outward",
-            h.arm_roll_outward,
-            &s.arm_roll_outward,
-            "must lie within motion.soft_limits.arm_roll_outward (min and max)",
-        )?;
-        within(
-            "motion.halt_pose.arm_pitch",
-            h.arm_pitch,
-            &s.arm_pitch,
-            "must lie within motion.soft_limits.arm_pitch (min and max)",
-        )?;
-
+        self.check_parameters()?;
         // Hard limits: finite, ordered, and containing the halt pose and head angles.
         let halt = unlimited_joint_targets(self, 0.0, &Amplitude::ZERO, 0.0);
         let names = JOINT_MIN_NAMES.iter().zip(JOINT_MAX_NAMES.iter());
@@ -532,16 +196,20 @@ pub struct MotionOutput {
     pub time_since_exchange: f32,
     /// The amplitude applied this tick (after saturation and the rate limit).
     pub amplitude: Amplitude,
+    /// The support exchange this tick executed (`crossed_exchange`): the leg that
+    /// supports the next half-cycle, age 0 s. Footstep control's clock for the step
+    /// (`FootstepInput::executed_exchange`, aged by the time until its next update).
+    pub executed_exchange: Option<Exchange>,
 }
 
 /// `time_since_exchange` saturates here (s) so it never overflows.
 const MAX_TIME_SINCE_EXCHANGE: f32 = 1.0e6;
 
-/// The Motion Generator: owns a validated configuration and the CPG state.
+/// The Motion Generator: the CPG state. The caller owns the configuration (validated
+/// by [`MotionGenerator::new`]) and passes it to every [`update`](Self::update).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct MotionGenerator {
-    config: MotionConfig,
     phase: f32,
     blend_progress: f32,
     amplitude: Amplitude,
@@ -553,24 +221,11 @@ impl MotionGenerator {
     pub fn new(config: &MotionConfig) -> Result<Self, ConfigError> {
         config.validate()?;
         Ok(MotionGenerator {
-            config: *config,
             phase: 0.0,
             blend_progress: 0.0,
             amplitude: Amplitude::ZERO,
             time_since_exchange: 0.0,
         })
-    }
-
-    /// Replaces the configuration (state kept) if it validates; otherwise keeps the old one.
-    pub fn set_config(&mut self, config: &MotionConfig) -> Result<(), ConfigError> {
-        config.validate()?;
-        self.config = *config;
-        Ok(())
-    }
-
-    /// The (validated) configuration in use.
-    pub fn config(&self) -> &MotionConfig {
-        &self.config
     }
 
     /// Back to the halt pose: w = 0, μ = 0, A = 0.
@@ -608,15 +263,26 @@ impl MotionGenerator {
         self.time_since_exchange
     }
 
+    /// The step time T to run the next [`update`](Self::update) with, for footstep
+    /// control's `request`: [`phase::resynchronised_step_time`] at this generator's
+    /// upcoming support foot and gait time since its last exchange.
+    pub fn step_time_for(&self, request: &StepRequest) -> f32 {
+        phase::resynchronised_step_time(
+            request,
+            self.upcoming_support_side(),
+            self.time_since_exchange,
+        )
+    }
+
     /// Current gait weight w ∈ [0, 1].
     pub fn gait_weight(&self) -> f32 {
         halt::smoothstep(self.blend_progress)
     }
 
-    /// One control tick (see the module docs). Never panics; the joints are always
-    /// finite and within the hard limits, whatever the input.
-    pub fn update(&mut self, input: &MotionInput) -> MotionOutput {
-        let cfg = &self.config;
+    /// One control tick under `cfg` (the configuration the generator was built with; see
+    /// the module docs). Never panics; the joints are always finite and within the hard
+    /// limits of a validated `cfg`, whatever the input.
+    pub fn update(&mut self, cfg: &MotionConfig, input: &MotionInput) -> MotionOutput {
         let dt = if input.dt.is_finite() && input.dt > 0.0 {
             input.dt
         } else {
@@ -667,6 +333,10 @@ impl MotionGenerator {
             support_side: support_side(self.phase),
             time_since_exchange: self.time_since_exchange,
             amplitude: self.amplitude,
+            executed_exchange: crossed_exchange.then(|| Exchange {
+                support: self.upcoming_support_side(),
+                age: self.time_since_exchange,
+            }),
         }
     }
 }
@@ -675,6 +345,8 @@ impl MotionGenerator {
 mod tests {
     use super::*;
     use crate::config_error::ConfigErrorReason;
+    use capture_step_testkit::strategies::wild_f32;
+    use halt::Interval;
     use proptest::prelude::*;
     use test_std::vec::Vec as List;
 
@@ -704,42 +376,57 @@ mod tests {
         type Breaker = fn(&mut MotionConfig);
         let cases: [(Breaker, &str); 10] = [
             (
-                |c| c.lateral_swing_gain = f32::NAN,
+                |config| config.lateral_swing_gain = f32::NAN,
                 "motion.lateral_swing_gain",
             ),
-            (|c| c.swing_lift_height = -0.1, "motion.swing_lift_height"),
-            (|c| c.swing_start_phase = PI, "motion.swing_start_phase"),
-            (|c| c.swing_end_phase = 0.5, "motion.swing_end_phase"),
-            (|c| c.swing_end_phase = 0.65, "motion.swing_end_phase"),
             (
-                |c| c.nominal_step_frequency = 3.0,
+                |config| config.swing_lift_height = -0.1,
+                "motion.swing_lift_height",
+            ),
+            (
+                |config| config.swing_start_phase = PI,
+                "motion.swing_start_phase",
+            ),
+            (
+                |config| config.swing_end_phase = 0.5,
+                "motion.swing_end_phase",
+            ),
+            (
+                |config| config.swing_end_phase = 0.65,
+                "motion.swing_end_phase",
+            ),
+            (
+                |config| config.nominal_step_frequency = 3.0,
                 "motion.nominal_step_frequency",
             ),
-            (|c| c.max_step_frequency = 0.0, "motion.max_step_frequency"),
             (
-                |c| c.soft_limits.leg_pitch = Interval::new(0.3, -0.3),
+                |config| config.max_step_frequency = 0.0,
+                "motion.max_step_frequency",
+            ),
+            (
+                |config| config.soft_limits.leg_pitch = Interval::new(0.3, -0.3),
                 "motion.soft_limits.leg_pitch.min",
             ),
             (
-                |c| c.halt_pose.arm_roll_outward = 0.0,
+                |config| config.halt_pose.arm_roll_outward = 0.0,
                 "motion.halt_pose.arm_roll_outward",
             ),
             (
-                |c| c.joint_limits.max[JointId::RightKnee] = -1.0,
+                |config| config.joint_limits.max[JointId::RightKnee] = -1.0,
                 "motion.joint_limits.max.RightKnee",
             ),
         ];
         for (break_it, name) in cases {
-            let mut c = cfg();
-            break_it(&mut c);
-            let err = c.validate().expect_err(name);
+            let mut config = cfg();
+            break_it(&mut config);
+            let err = config.validate().expect_err(name);
             assert_eq!(err.parameter, name, "{err}");
-            assert!(MotionGenerator::new(&c).is_err());
+            assert!(MotionGenerator::new(&config).is_err());
         }
         // A hard limit that cuts the halt pose is rejected too.
-        let mut c = cfg();
-        c.joint_limits.min[JointId::LeftKnee] = 0.5;
-        let err = c.validate().expect_err("halt outside");
+        let mut config = cfg();
+        config.joint_limits.min[JointId::LeftKnee] = 0.5;
+        let err = config.validate().expect_err("halt outside");
         assert_eq!(err.parameter, "motion.joint_limits.min.LeftKnee");
         assert!(matches!(err.reason, ConfigErrorReason::Invalid(_)));
     }
@@ -761,22 +448,25 @@ mod tests {
 
     #[test]
     fn zero_gait_weight_is_the_halt_pose_and_holds_the_phase() {
-        let c = cfg();
-        let halt = joint_targets(&c, 0.0, &Amplitude::ZERO, 0.0);
+        let config = cfg();
+        let halt = joint_targets(&config, 0.0, &Amplitude::ZERO, 0.0);
         for i in -10..=10 {
             let a = Amplitude {
                 x: 0.1 * i as f32,
                 y: 0.7,
                 yaw: -0.3,
             };
-            assert_eq!(joint_targets(&c, 0.3 * i as f32, &a, 0.0), halt);
+            assert_eq!(joint_targets(&config, 0.3 * i as f32, &a, 0.0), halt);
         }
-        let mut g = MotionGenerator::new(&c).expect("valid");
+        let mut g = MotionGenerator::new(&config).expect("valid");
         for _ in 0..300 {
-            let out = g.update(&MotionInput {
-                gait_active: false,
-                ..walking(Amplitude::ZERO, 0.0)
-            });
+            let out = g.update(
+                &config,
+                &MotionInput {
+                    gait_active: false,
+                    ..walking(Amplitude::ZERO, 0.0)
+                },
+            );
             assert_eq!(out.phase, 0.0);
             assert_eq!(out.gait_weight, 0.0);
             assert_eq!(out.joints, halt);
@@ -791,13 +481,13 @@ mod tests {
 
     #[test]
     fn forward_amplitude_lands_the_swing_foot_in_front() {
-        let c = cfg();
+        let config = cfg();
         let a = Amplitude {
             x: 0.8,
             ..Amplitude::ZERO
         };
         // Right leg at the end of its swing (own phase K_μ1), left leg in mid-support.
-        let q = joint_targets(&c, c.swing_end_phase, &a, 1.0);
+        let q = joint_targets(&config, config.swing_end_phase, &a, 1.0);
         let (right, left) = (q.leg(Side::Right), q.leg(Side::Left));
         assert!(
             ankle_forward(&right) > 0.05,
@@ -805,7 +495,7 @@ mod tests {
         );
         assert!(ankle_forward(&right) > ankle_forward(&left) + 0.1);
         // Stepping in place: feet under the hips (only the halt pitch 0.015).
-        let q0 = joint_targets(&c, c.swing_end_phase, &Amplitude::ZERO, 1.0);
+        let q0 = joint_targets(&config, config.swing_end_phase, &Amplitude::ZERO, 1.0);
         assert!(ankle_forward(&q0.leg(Side::Right)).abs() < 0.04);
     }
 
@@ -821,7 +511,7 @@ mod tests {
 
     #[test]
     fn left_at_mu_plus_pi_mirrors_right_at_mu() {
-        let c = cfg();
+        let config = cfg();
         for &(ax, ay, ap) in &[
             (0.0, 0.0, 0.0),
             (0.8, 0.0, 0.0),
@@ -845,8 +535,8 @@ mod tests {
                         y: -ay,
                         yaw: -ap,
                     };
-                    let q1 = joint_targets(&c, mu, &a, w);
-                    let q2 = joint_targets(&c, shifted, &mirrored, w);
+                    let q1 = joint_targets(&config, mu, &a, w);
+                    let q2 = joint_targets(&config, shifted, &mirrored, w);
                     assert!(
                         mirrored_leg(&q1.leg(Side::Right), &q2.leg(Side::Left)),
                         "mu {mu} A {a:?}: {:?} vs {:?}",
@@ -864,23 +554,23 @@ mod tests {
 
     #[test]
     fn generator_exchange_timing_follows_the_step_time() {
-        let c = cfg();
-        let mut g = MotionGenerator::new(&c).expect("valid");
+        let config = cfg();
+        let mut g = MotionGenerator::new(&config).expect("valid");
         let a = Amplitude {
             x: 0.5,
             ..Amplitude::ZERO
         };
         for &step in &[0.5f32, 0.45, 0.7, 0.2] {
-            let expected = if step > 1.0 / c.max_step_frequency {
+            let expected = if step > 1.0 / config.max_step_frequency {
                 step
             } else {
-                1.0 / c.max_step_frequency
+                1.0 / config.max_step_frequency
             };
             let mut since = 0.0f32;
             let mut durations = List::new();
             let mut last_out = None;
             for _ in 0..1000 {
-                let out = g.update(&walking(a, step - since));
+                let out = g.update(&config, &walking(a, step - since));
                 since = out.time_since_exchange;
                 if out.crossed_exchange {
                     durations.push(last_out.map_or(0.0, |t: f32| t + DT));
@@ -914,28 +604,34 @@ mod tests {
     ///   the halt extension when K1 = K3 = 0 (no push).
     /// - Eqs. 3–5: hip pitch, ankle pitch ≤ Δp' + Δζ_leg; knee ≤ 2Δζ_leg; hip/ankle roll
     ///   ≤ Δr'; hip yaw ≤ Δψ; shoulder pitch ≤ the arm swing's change.
-    fn tick_bound(c: &MotionConfig, amp: f32, dt: f32) -> JointArray<f32> {
-        assert!(c.support_push_height == 0.0 && c.support_push_gain == 0.0);
-        let dmu = PI * c.max_step_frequency * dt;
-        let da = c.amplitude_rate_limit * dt;
-        let dw = 1.5 * c.gait_blend_rate * dt;
-        let k0 = c.swing_start_phase;
-        let k1 = c.swing_end_phase;
+    fn tick_bound(config: &MotionConfig, amp: f32, dt: f32) -> JointArray<f32> {
+        assert!(config.support_push_height == 0.0 && config.support_push_gain == 0.0);
+        let dmu = PI * config.max_step_frequency * dt;
+        let da = config.amplitude_rate_limit * dt;
+        let dw = 1.5 * config.gait_blend_rate * dt;
+        let k0 = config.swing_start_phase;
+        let k1 = config.swing_end_phase;
         let slope = (PI / (k1 - k0)).max(2.0 / (2.0 * PI - k1 + k0));
-        let pushout = c.lateral_pushout_gain.max(c.rotational_pushout_gain);
+        let pushout = config
+            .lateral_pushout_gain
+            .max(config.rotational_pushout_gain);
         let offset_change = |gain: f32, pushout_gain: f32| {
             let magnitude = amp * (gain + pushout_gain);
             dw * magnitude + slope * dmu * amp * gain + da * (gain + pushout_gain)
         };
-        let d_roll = offset_change(c.lateral_swing_gain, pushout);
-        let d_pitch = offset_change(c.sagittal_swing_gain, 0.0);
-        let d_yaw = offset_change(c.rotational_swing_gain, c.rotational_v_pushout_gain);
-        let lift = c.swing_lift_height + c.swing_lift_gain * amp;
-        let d_eta = dw * lift + dmu * lift + da * c.swing_lift_gain;
-        let d_arm = dw * c.arm_swing_gain * amp + c.arm_swing_gain * (slope * dmu * amp + da);
-        let h = &c.halt_pose;
-        let p_max = h.leg_pitch.abs() + amp * c.sagittal_swing_gain;
-        let r_max = h.leg_roll_outward.abs() + amp * (c.lateral_swing_gain + pushout);
+        let d_roll = offset_change(config.lateral_swing_gain, pushout);
+        let d_pitch = offset_change(config.sagittal_swing_gain, 0.0);
+        let d_yaw = offset_change(
+            config.rotational_swing_gain,
+            config.rotational_v_pushout_gain,
+        );
+        let lift = config.swing_lift_height + config.swing_lift_gain * amp;
+        let d_eta = dw * lift + dmu * lift + da * config.swing_lift_gain;
+        let d_arm =
+            dw * config.arm_swing_gain * amp + config.arm_swing_gain * (slope * dmu * amp + da);
+        let h = &config.halt_pose;
+        let p_max = h.leg_pitch.abs() + amp * config.sagittal_swing_gain;
+        let r_max = h.leg_roll_outward.abs() + amp * (config.lateral_swing_gain + pushout);
         let d_rot = math::sqrt(d_pitch * d_pitch + d_roll * d_roll)
             + d_yaw * math::sqrt(p_max * p_max + r_max * r_max);
         let eta_lo = h.leg_extension;
@@ -976,8 +672,8 @@ mod tests {
 
     #[test]
     fn targets_are_continuous_while_starting_walking_changing_and_stopping() {
-        let c = cfg();
-        let bound = tick_bound(&c, 1.0, DT);
+        let config = cfg();
+        let bound = tick_bound(&config, 1.0, DT);
         let overall = bound.0.iter().fold(0.0f32, |m, v| m.max(*v));
         // The derived bound for the reference gait at 10 ms ticks: 0.100 rad for hip and
         // ankle pitch (all three amplitudes slewing at 4/s while the phase runs at the
@@ -985,12 +681,15 @@ mod tests {
         // halt extension 0.03 when the lift starts). The scenario below observes ≈0.055
         // (knee at swing start, 2.4 steps/s) and ≤0.04 elsewhere.
         assert!(overall < 0.101, "derived bound {overall}");
-        let mut g = MotionGenerator::new(&c).expect("valid");
+        let mut g = MotionGenerator::new(&config).expect("valid");
         let mut prev = g
-            .update(&MotionInput {
-                gait_active: false,
-                ..walking(Amplitude::ZERO, 0.5)
-            })
+            .update(
+                &config,
+                &MotionInput {
+                    gait_active: false,
+                    ..walking(Amplitude::ZERO, 0.5)
+                },
+            )
             .joints;
         let mut worst = JointArray::splat(0.0f32);
         let mut since = 0.0f32;
@@ -1011,12 +710,15 @@ mod tests {
         let mut steps = 0;
         for k in 0..1200 {
             let (active, amplitude, step) = schedule(k as f32 * DT);
-            let out = g.update(&MotionInput {
-                amplitude,
-                step_time: step - since,
-                dt: DT,
-                gait_active: active,
-            });
+            let out = g.update(
+                &config,
+                &MotionInput {
+                    amplitude,
+                    step_time: step - since,
+                    dt: DT,
+                    gait_active: active,
+                },
+            );
             since = out.time_since_exchange;
             steps += out.crossed_exchange as u32;
             max_step(&prev, &out.joints, &mut worst);
@@ -1034,26 +736,13 @@ mod tests {
         );
     }
 
-    fn wild_f32() -> impl Strategy<Value = f32> {
-        prop_oneof![
-            4 => -3.0f32..3.0,
-            1 => Just(f32::NAN),
-            1 => Just(f32::INFINITY),
-            1 => Just(f32::NEG_INFINITY),
-            1 => Just(1.0e30f32),
-            1 => Just(-1.0e30f32),
-            1 => Just(0.0f32),
-            1 => any::<f32>(),
-        ]
-    }
-
     fn wild_input() -> impl Strategy<Value = MotionInput> {
         (
-            wild_f32(),
-            wild_f32(),
-            wild_f32(),
-            wild_f32(),
-            wild_f32(),
+            wild_f32(3.0),
+            wild_f32(3.0),
+            wild_f32(3.0),
+            wild_f32(3.0),
+            wild_f32(3.0),
             any::<bool>(),
         )
             .prop_map(|(x, y, z, t, dt, active)| MotionInput {
@@ -1072,32 +761,32 @@ mod tests {
         fn adversarial_inputs_stay_finite_and_within_limits(
             inputs in proptest::collection::vec(wild_input(), 1..200)
         ) {
-            let c = cfg();
-            let mut g = MotionGenerator::new(&c).expect("valid");
+            let config = cfg();
+            let mut g = MotionGenerator::new(&config).expect("valid");
             for input in inputs {
-                let out = g.update(&input);
+                let out = g.update(&config, &input);
                 for (j, q) in out.joints.iter() {
                     prop_assert!(q.is_finite(), "{j:?} NaN for {input:?}");
-                    prop_assert!(*q >= c.joint_limits.min[j] && *q <= c.joint_limits.max[j]);
+                    prop_assert!(*q >= config.joint_limits.min[j] && *q <= config.joint_limits.max[j]);
                 }
                 prop_assert!((-PI..=PI).contains(&out.phase));
                 prop_assert!((0.0..=1.0).contains(&out.gait_weight));
                 prop_assert!(out.time_since_exchange.is_finite() && out.time_since_exchange >= 0.0);
                 let a = out.amplitude;
                 for v in [a.x, a.y, a.yaw] {
-                    prop_assert!(v.is_finite() && v.abs() <= c.max_amplitude);
+                    prop_assert!(v.is_finite() && v.abs() <= config.max_amplitude);
                 }
             }
         }
 
         #[test]
         fn stateless_targets_are_safe_for_any_input(
-            mu in wild_f32(), x in wild_f32(), y in wild_f32(), z in wild_f32(), w in wild_f32()
+            mu in wild_f32(3.0), x in wild_f32(3.0), y in wild_f32(3.0), z in wild_f32(3.0), w in wild_f32(3.0)
         ) {
-            let c = cfg();
-            let q = joint_targets(&c, mu, &Amplitude { x, y, yaw: z }, w);
+            let config = cfg();
+            let q = joint_targets(&config, mu, &Amplitude { x, y, yaw: z }, w);
             for (j, v) in q.iter() {
-                prop_assert!(v.is_finite() && *v >= c.joint_limits.min[j] && *v <= c.joint_limits.max[j]);
+                prop_assert!(v.is_finite() && *v >= config.joint_limits.min[j] && *v <= config.joint_limits.max[j]);
             }
         }
 
@@ -1106,12 +795,12 @@ mod tests {
         #[test]
         fn per_tick_change_stays_below_the_derived_bound(
             inputs in proptest::collection::vec(
-                (-1.0f32..1.0, -1.0f32..1.0, -1.0f32..1.0, wild_f32(), prop::bool::weighted(0.9)), 1..400)
+                (-1.0f32..1.0, -1.0f32..1.0, -1.0f32..1.0, wild_f32(3.0), prop::bool::weighted(0.9)), 1..400)
         ) {
-            let c = cfg();
-            let bound = tick_bound(&c, 1.0, DT);
-            let mut g = MotionGenerator::new(&c).expect("valid");
-            let mut prev = joint_targets(&c, 0.0, &Amplitude::ZERO, 0.0);
+            let config = cfg();
+            let bound = tick_bound(&config, 1.0, DT);
+            let mut g = MotionGenerator::new(&config).expect("valid");
+            let mut prev = joint_targets(&config, 0.0, &Amplitude::ZERO, 0.0);
             for (x, y, z, t, active) in inputs {
                 let input = MotionInput {
                     amplitude: Amplitude { x, y, yaw: z },
@@ -1119,7 +808,7 @@ mod tests {
                     dt: DT,
                     gait_active: active,
                 };
-                let out = g.update(&input);
+                let out = g.update(&config, &input);
                 for ((j, q), p) in out.joints.iter().zip(prev.0.iter()) {
                     prop_assert!((q - p).abs() <= bound[j], "{j:?}: {} > {}", (q - p).abs(), bound[j]);
                 }

@@ -169,11 +169,90 @@ pub fn advance_phase(
     }
 }
 
+/// What footstep control asks of the motion phase for the coming half-cycle: the part
+/// of its output (`FootstepOutput`) the phase resynchronises with.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct StepRequest {
+    /// λ: the support foot footstep control's T refers to.
+    pub support: Side,
+    /// T: time left until the exchange that ends the step on `support`, s.
+    pub step_time: f32,
+    /// The nominal duration of a whole step (τ_prev + τ), s: the open-loop phase's clock.
+    pub nominal_step_duration: f32,
+    /// True in open loop (A = V̌, T = Ť).
+    pub open_loop: bool,
+}
+
+/// The step time T handed to the phase increment (Eq. 6): footstep control's T, or 0
+/// when the two disagree about the support foot.
+///
+/// T is the time left until the exchange that ends the step on footstep control's
+/// support foot λ; the motion phase implies its own support foot for the half-cycle it
+/// runs next (`upcoming_support`). Around an exchange the two can disagree for a few
+/// ticks: with the measured support foot as the step clock
+/// ([`StepClock::MeasuredSupport`](crate::config::StepClock::MeasuredSupport)) after the
+/// phase has crossed and before the measurement shows the touchdown; with either clock
+/// when the measured foot came down before the phase crossed. T then refers to another
+/// step than the phase, and the half-cycle the phase runs is finished at once (T = 0, at
+/// the maximum step frequency) until they agree again. (Running the new half-cycle on
+/// its nominal duration instead was measured on the MuJoCo robot: in place, 8 seeds of
+/// 20 s, 0 survived against 6 with T = 0; `docs/paper-notes.md`, C6.)
+///
+/// In open loop (A = V̌, T = Ť) the phase always runs on its own clock, the nominal
+/// duration minus `time_since_exchange` (s, the gait time since the phase crossed).
+pub fn resynchronised_step_time(
+    request: &StepRequest,
+    upcoming_support: Side,
+    time_since_exchange: f32,
+) -> f32 {
+    if request.open_loop {
+        return (request.nominal_step_duration - time_since_exchange).max(0.0);
+    }
+    if upcoming_support == request.support {
+        request.step_time
+    } else {
+        0.0
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use capture_step_testkit::strategies::wild_f32;
     use proptest::prelude::*;
     use test_std::vec::Vec as List;
+
+    fn request(support: Side, step_time: f32, open_loop: bool) -> StepRequest {
+        StepRequest {
+            support,
+            step_time,
+            nominal_step_duration: 0.5,
+            open_loop,
+        }
+    }
+
+    #[test]
+    fn the_step_time_resynchronises_the_phase_with_footstep_control() {
+        // Agreement: footstep control's T.
+        let t = |r: &StepRequest, upcoming, since| resynchronised_step_time(r, upcoming, since);
+        assert_eq!(
+            t(&request(Side::Left, 0.321, false), Side::Left, 0.1),
+            0.321
+        );
+        // The foot came down early (footstep control switched 20 ms ago, the phase
+        // crossed 180 ms ago and still runs the old half-cycle): finish it now.
+        assert_eq!(
+            t(&request(Side::Left, 0.321, false), Side::Right, 0.18),
+            0.0
+        );
+        // The phase crossed 10 ms ago, footstep control has not seen the touchdown: the
+        // two disagree, the half-cycle is hurried until they agree.
+        assert_eq!(t(&request(Side::Left, 0.0, false), Side::Right, 0.01), 0.0);
+        // Open loop: always the phase's own clock.
+        assert!((t(&request(Side::Left, 0.3, true), Side::Left, 0.2) - 0.3).abs() < 1e-6);
+        assert_eq!(t(&request(Side::Left, 0.3, true), Side::Left, 0.7), 0.0);
+    }
 
     const DT: f32 = 0.01;
     const F_MAX: f32 = 2.4;
@@ -310,25 +389,12 @@ mod tests {
         assert!(!v.crossed_exchange && v.phase < 0.0 && v.phase > -PI);
     }
 
-    fn wild_f32() -> impl Strategy<Value = f32> {
-        prop_oneof![
-            3 => -5.0f32..5.0,
-            1 => Just(f32::NAN),
-            1 => Just(f32::INFINITY),
-            1 => Just(f32::NEG_INFINITY),
-            1 => Just(1.0e30f32),
-            1 => Just(-1.0e30f32),
-            1 => Just(0.0f32),
-            1 => any::<f32>(),
-        ]
-    }
-
     proptest! {
         /// Never overshoots: within a half-cycle ν never increases and the phase never
         /// changes half except from exactly the exchange phase reported the tick before.
         #[test]
         fn never_overshoots_the_exchange(
-            inputs in proptest::collection::vec((wild_f32(), wild_f32()), 1..300)
+            inputs in proptest::collection::vec((wild_f32(5.0), wild_f32(5.0)), 1..300)
         ) {
             let mut phase = -PI;
             let mut at_exchange = false;
@@ -354,8 +420,8 @@ mod tests {
 
         #[test]
         fn any_input_gives_a_phase_in_range(
-            phase in wild_f32(), t in wild_f32(), dt in wild_f32(),
-            fmax in wild_f32(), fnom in wild_f32()
+            phase in wild_f32(5.0), t in wild_f32(5.0), dt in wild_f32(5.0),
+            fmax in wild_f32(5.0), fnom in wild_f32(5.0)
         ) {
             let u = advance_phase(phase, t, dt, fmax, fnom);
             prop_assert!(u.phase.is_finite() && (-PI..=PI).contains(&u.phase));

@@ -12,7 +12,7 @@
 //! Motion Generator section labels them the other way round, its Footstep Control
 //! section (Eqs. 32–33) and the reference implementation this way.
 
-use super::MotionConfig;
+use super::config::MotionConfig;
 use crate::joints::Side;
 use crate::math::{self, PI};
 use crate::motion::phase::sanitize_phase;
@@ -167,25 +167,25 @@ mod tests {
     }
 
     fn zeta(mu: f32) -> f32 {
-        let c = cfg();
-        unit_swing(mu, c.swing_start_phase, c.swing_end_phase)
+        let config = cfg();
+        unit_swing(mu, config.swing_start_phase, config.swing_end_phase)
     }
 
     #[test]
     fn eq9_is_continuous_at_its_breakpoints_and_at_pi() {
-        let c = cfg();
+        let config = cfg();
         let eps = 1e-4f32;
-        for &k in &[c.swing_start_phase, c.swing_end_phase] {
+        for &k in &[config.swing_start_phase, config.swing_end_phase] {
             let jump = (zeta(k - eps) - zeta(k)).abs() + (zeta(k + eps) - zeta(k)).abs();
             assert!(jump < 1e-3, "jump {jump} at {k}");
         }
-        assert!((zeta(c.swing_start_phase) - 1.0).abs() < 1e-6);
-        assert!((zeta(c.swing_end_phase) + 1.0).abs() < 1e-6);
+        assert!((zeta(config.swing_start_phase) - 1.0).abs() < 1e-6);
+        assert!((zeta(config.swing_end_phase) + 1.0).abs() < 1e-6);
         assert!((zeta(PI) - zeta(-PI)).abs() < 1e-5);
         assert!((zeta(PI - eps) - zeta(-PI + eps)).abs() < 1e-3);
         // Lipschitz: no jump anywhere on a fine grid.
-        let max_slope = (PI / (c.swing_end_phase - c.swing_start_phase))
-            .max(2.0 / (2.0 * PI - c.swing_end_phase + c.swing_start_phase));
+        let max_slope = (PI / (config.swing_end_phase - config.swing_start_phase))
+            .max(2.0 / (2.0 * PI - config.swing_end_phase + config.swing_start_phase));
         let n = 20_000;
         for i in 0..n {
             let a = -PI + 2.0 * PI * i as f32 / n as f32;
@@ -196,19 +196,21 @@ mod tests {
 
     #[test]
     fn eq9_shape_swings_forward_then_returns_linearly() {
-        let c = cfg();
-        let mut prev = zeta(c.swing_start_phase);
-        let mut mu = c.swing_start_phase;
-        while mu < c.swing_end_phase {
+        let config = cfg();
+        let mut prev = zeta(config.swing_start_phase);
+        let mut mu = config.swing_start_phase;
+        while mu < config.swing_end_phase {
             let z = zeta(mu);
             assert!(z <= prev + 1e-6, "decreasing during the swing");
             prev = z;
             mu += 0.01;
         }
         // Outside the swing window it increases (wrapping through ±π).
-        let mut mu = c.swing_end_phase;
+        let mut mu = config.swing_end_phase;
         let mut prev = -1.0;
-        for _ in 0..((2.0 * PI - (c.swing_end_phase - c.swing_start_phase)) / 0.01) as usize {
+        for _ in
+            0..((2.0 * PI - (config.swing_end_phase - config.swing_start_phase)) / 0.01) as usize
+        {
             let z = zeta(crate::math::wrap_angle(mu));
             assert!(z >= prev - 1e-5);
             prev = z;
@@ -218,8 +220,8 @@ mod tests {
 
     #[test]
     fn eq7_lifts_in_swing_and_pushes_in_support_with_the_inf_norm() {
-        let mut c = cfg();
-        c.support_push_height = 0.01;
+        let mut config = cfg();
+        config.support_push_height = 0.01;
         let a = Amplitude {
             x: 0.3,
             y: -0.8,
@@ -228,13 +230,13 @@ mod tests {
         assert_eq!(a.inf_norm(), 0.8);
         for i in 1..100 {
             let mu = PI * i as f32 / 100.0;
-            assert!(leg_lift(mu, &a, &c) > 0.0);
-            assert!(leg_lift(-mu, &a, &c) < 0.0);
+            assert!(leg_lift(mu, &a, &config) > 0.0);
+            assert!(leg_lift(-mu, &a, &config) < 0.0);
         }
-        let top = leg_lift(PI / 2.0, &a, &c);
-        assert!((top - (c.swing_lift_height + c.swing_lift_gain * 0.8)).abs() < 1e-6);
+        let top = leg_lift(PI / 2.0, &a, &config);
+        assert!((top - (config.swing_lift_height + config.swing_lift_gain * 0.8)).abs() < 1e-6);
         for &mu in &[0.0, PI, -PI] {
-            assert!(leg_lift(mu, &a, &c).abs() < 1e-6);
+            assert!(leg_lift(mu, &a, &config).abs() < 1e-6);
         }
     }
 
@@ -254,42 +256,42 @@ mod tests {
 
     #[test]
     fn forward_amplitude_puts_the_swing_foot_in_front() {
-        let c = cfg();
+        let config = cfg();
         let a = Amplitude {
             x: 0.7,
             ..Amplitude::ZERO
         };
         for side in [Side::Left, Side::Right] {
-            let end = leg_swing(side, zeta(c.swing_end_phase), &a, &c);
-            let start = leg_swing(side, zeta(c.swing_start_phase), &a, &c);
+            let end = leg_swing(side, zeta(config.swing_end_phase), &a, &config);
+            let start = leg_swing(side, zeta(config.swing_start_phase), &a, &config);
             assert!(end.pitch < 0.0, "negative pitch = foot forward");
             assert!(start.pitch > 0.0, "lifted from behind");
             // During support the foot moves backward (pitch rises) under the trunk.
-            let mid_support = leg_swing(side, zeta(-PI / 2.0), &a, &c);
+            let mid_support = leg_swing(side, zeta(-PI / 2.0), &a, &config);
             assert!(mid_support.pitch > end.pitch && mid_support.pitch < start.pitch);
         }
     }
 
     /// Lateral foot position relative to the trunk (rad of roll ≈ y / leg length).
-    fn width(c: &MotionConfig, a: &Amplitude, mu: f32) -> f32 {
-        let left = leg_swing(Side::Left, zeta(left_leg_phase(mu)), a, c).roll;
-        let right = leg_swing(Side::Right, zeta(mu), a, c).roll;
+    fn width(config: &MotionConfig, a: &Amplitude, mu: f32) -> f32 {
+        let left = leg_swing(Side::Left, zeta(left_leg_phase(mu)), a, config).roll;
+        let right = leg_swing(Side::Right, zeta(mu), a, config).roll;
         left - right
     }
 
     #[test]
     fn leftward_amplitude_widens_on_the_left_swing_and_narrows_back_on_the_right() {
-        let c = cfg();
+        let config = cfg();
         let a = Amplitude {
             y: 0.6,
             ..Amplitude::ZERO
         };
         // Left swing: left own phase in (0, π) ⇔ μ ∈ (−π, 0), ending with the landing at 0.
-        let before_left_swing = width(&c, &a, -PI);
-        let after_left_swing = width(&c, &a, 0.0);
-        let after_right_swing = width(&c, &a, PI);
-        let pushout_width = 2.0 * a.y * c.lateral_pushout_gain;
-        assert!(after_left_swing > before_left_swing + 0.1 * a.y * c.lateral_swing_gain);
+        let before_left_swing = width(&config, &a, -PI);
+        let after_left_swing = width(&config, &a, 0.0);
+        let after_right_swing = width(&config, &a, PI);
+        let pushout_width = 2.0 * a.y * config.lateral_pushout_gain;
+        assert!(after_left_swing > before_left_swing + 0.1 * a.y * config.lateral_swing_gain);
         assert!(
             after_left_swing > pushout_width,
             "the left step widens beyond the pushout width"
@@ -298,16 +300,16 @@ mod tests {
         // gait is periodic, so "returns" is exact). With the printed Eq. 10 that width is
         // the pushout width minus the swing term: the stance oscillates about the
         // pushout width, it does not rest on it.
-        assert!(after_right_swing < after_left_swing - 0.1 * a.y * c.lateral_swing_gain);
+        assert!(after_right_swing < after_left_swing - 0.1 * a.y * config.lateral_swing_gain);
         assert!(
             (after_right_swing - before_left_swing).abs() < 1e-6,
             "the right step returns"
         );
         assert!((0.5 * (after_left_swing + after_right_swing) - pushout_width).abs() < 1e-6);
         // The left foot lands to the left (positive roll), the right swing ends left too.
-        let left_end = leg_swing(Side::Left, zeta(c.swing_end_phase), &a, &c);
-        let right_start = leg_swing(Side::Right, zeta(c.swing_start_phase), &a, &c);
-        let right_end = leg_swing(Side::Right, zeta(c.swing_end_phase), &a, &c);
+        let left_end = leg_swing(Side::Left, zeta(config.swing_end_phase), &a, &config);
+        let right_start = leg_swing(Side::Right, zeta(config.swing_start_phase), &a, &config);
+        let right_end = leg_swing(Side::Right, zeta(config.swing_end_phase), &a, &config);
         assert!(left_end.roll > 0.0);
         assert!(
             right_end.roll > right_start.roll,
@@ -318,34 +320,34 @@ mod tests {
             y: 0.6,
             ..Amplitude::ZERO
         };
-        let l = leg_swing(Side::Left, 0.0, &still, &c);
-        let r = leg_swing(Side::Right, 0.0, &still, &c);
+        let l = leg_swing(Side::Left, 0.0, &still, &config);
+        let r = leg_swing(Side::Right, 0.0, &still, &config);
         assert!(l.roll > 0.0 && r.roll < 0.0 && (l.roll + r.roll).abs() < 1e-7);
     }
 
     #[test]
     fn positive_rotational_amplitude_turns_counter_clockwise() {
         // Eq. 12 with Eq. 10's sign pattern (see `leg_swing`): V̌_ψ > 0 turns left.
-        let c = cfg();
+        let config = cfg();
         let a = Amplitude {
             yaw: 0.5,
             ..Amplitude::ZERO
         };
-        let start = leg_swing(Side::Left, zeta(c.swing_start_phase), &a, &c);
-        let end = leg_swing(Side::Left, zeta(c.swing_end_phase), &a, &c);
+        let start = leg_swing(Side::Left, zeta(config.swing_start_phase), &a, &config);
+        let end = leg_swing(Side::Left, zeta(config.swing_end_phase), &a, &config);
         assert!(
             end.yaw > start.yaw,
             "swing foot lands toes-left of where it lifted"
         );
         // V pushout: toes outward on both sides.
-        let l = leg_swing(Side::Left, 0.0, &a, &c);
-        let r = leg_swing(Side::Right, 0.0, &a, &c);
+        let l = leg_swing(Side::Left, 0.0, &a, &config);
+        let r = leg_swing(Side::Right, 0.0, &a, &config);
         assert!(l.yaw > 0.0 && r.yaw < 0.0);
     }
 
     #[test]
     fn arms_swing_forward_with_the_opposite_leg() {
-        let c = cfg();
+        let config = cfg();
         let a = Amplitude {
             x: 1.0,
             ..Amplitude::ZERO
@@ -353,10 +355,10 @@ mod tests {
         for i in 0..200 {
             let mu0 = -PI + 2.0 * PI * i as f32 / 200.0;
             let mu1 = mu0 + 0.01;
-            let dleg = leg_swing(Side::Left, zeta(left_leg_phase(mu1)), &a, &c).pitch
-                - leg_swing(Side::Left, zeta(left_leg_phase(mu0)), &a, &c).pitch;
-            let darm = arm_swing_pitch(zeta(left_leg_phase(mu1)), &a, &c)
-                - arm_swing_pitch(zeta(left_leg_phase(mu0)), &a, &c);
+            let dleg = leg_swing(Side::Left, zeta(left_leg_phase(mu1)), &a, &config).pitch
+                - leg_swing(Side::Left, zeta(left_leg_phase(mu0)), &a, &config).pitch;
+            let darm = arm_swing_pitch(zeta(left_leg_phase(mu1)), &a, &config)
+                - arm_swing_pitch(zeta(left_leg_phase(mu0)), &a, &config);
             assert!(dleg * darm >= 0.0, "right arm moves with the left leg");
         }
     }

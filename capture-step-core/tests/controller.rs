@@ -1,9 +1,10 @@
 //! `Controller::tick` as a user sees it: modes, command limits, continuity, falls, the
 //! open/closed-loop switch, and every item of the bad-input policy.
 
-use capture_step::synthetic::{SyntheticRobot, TiltBump};
 use capture_step_core::types::ImuReading;
 use capture_step_core::{Command, Config, Controller, Faults, JointArray, JointId, Mode, Sensors};
+use capture_step_testkit::strategies::{any_imu, wild_f32};
+use capture_step_testkit::synthetic::{SyntheticRobot, TiltBump};
 use proptest::prelude::*;
 
 const DT: f32 = 0.01;
@@ -298,7 +299,6 @@ fn the_open_loop_phase_keeps_the_nominal_step_duration() {
         capture_step_core::footstep::reference::nominal_step_duration(
             &shape,
             &Command::new(0.3, 0.0, 0.0),
-            capture_step_core::Side::Left,
         )
     };
     let mut crossings = Vec::new();
@@ -529,33 +529,11 @@ fn a_garbage_command_is_sanitised() {
     assert!(t.command.x.is_finite() && t.command.y.abs() <= 1.0 && t.command.yaw.abs() <= 1.0);
 }
 
-fn any_f32() -> impl Strategy<Value = f32> {
-    prop_oneof![
-        Just(f32::NAN),
-        Just(f32::INFINITY),
-        Just(-f32::INFINITY),
-        Just(1e30f32),
-        -4.0f32..4.0,
-        -0.3f32..0.3
-    ]
-}
-
-fn any_imu() -> impl Strategy<Value = ImuReading> {
-    prop_oneof![
-        Just(ImuReading::Missing),
-        (any_f32(), any_f32()).prop_map(|(roll, pitch)| ImuReading::Attitude { roll, pitch }),
-        (any_f32(), any_f32(), any_f32(), any_f32()).prop_map(|(g, a, b, c)| ImuReading::Raw {
-            gyro: [g, g, g],
-            accel: [a, b, c]
-        }),
-    ]
-}
-
 proptest! {
     #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
     #[test]
     fn no_sensor_sequence_panics_or_leaves_the_limits(
-        garbage in proptest::collection::vec((0usize..20, any_f32(), any_imu(), any_f32(), any::<bool>()), 50..150),
+        garbage in proptest::collection::vec((0usize..20, wild_f32(4.0), any_imu(), wild_f32(4.0), any::<bool>()), 50..150),
     ) {
         let mut rig = Rig::new();
         rig.controller.set_walking(true);
