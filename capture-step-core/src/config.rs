@@ -1,5 +1,6 @@
 //! The controller's configuration: every parameter, SI units, validated once.
 
+use crate::actuation::ActuationConfig;
 use crate::config_error::{ConfigError, check};
 use crate::estimation::config::EstimationConfig;
 use crate::footstep::config::FootstepConfig;
@@ -24,6 +25,10 @@ pub struct Config {
     pub estimation: EstimationConfig,
     /// The controller's own logic: command limits, modes, fall handling.
     pub controller: ControllerConfig,
+    /// The actuator model between the motion generator and the servos (an extension
+    /// of the paper; off by default): static gravity compensation for compliant
+    /// position servos.
+    pub actuation: ActuationConfig,
 }
 
 impl Config {
@@ -34,6 +39,7 @@ impl Config {
         self.motion.validate()?;
         self.estimation.validate()?;
         self.controller.validate()?;
+        self.actuation.validate()?;
         // Relations between the blocks.
         let period = self.footstep.control_period;
         check::not_above(

@@ -291,7 +291,25 @@ impl Controller {
             step_time_case: out.step_time_case,
             closed_loop: !out.open_loop,
         };
-        motion.joints
+        // The actuator model: gravity compensation of the compliant servos (off by
+        // default), not while fallen; the tilt feedback only with a trusted IMU.
+        let mut joints = motion.joints;
+        let actuation = &self.config.actuation;
+        if actuation.gravity_compensation && self.mode != Mode::Fallen {
+            let tilt = (actuation.tilt_feedback > 0.0 && !imu_fault).then_some((
+                actuation.tilt_feedback * estimate.trunk_roll,
+                actuation.tilt_feedback * estimate.trunk_pitch,
+            ));
+            crate::actuation::compensate(
+                actuation,
+                &self.config.estimation.kinematic_model(),
+                &mut joints,
+                motion.phase,
+                tilt,
+            );
+            self.config.motion.joint_limits.apply(&mut joints);
+        }
+        joints
     }
 
     fn update_fall(&mut self, tilt: f32, dt: f32) {

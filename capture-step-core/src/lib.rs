@@ -43,6 +43,7 @@
 #[cfg(test)]
 extern crate std as test_std;
 
+pub mod actuation;
 pub mod config;
 pub mod config_error;
 pub mod controller;

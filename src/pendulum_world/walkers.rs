@@ -193,7 +193,7 @@ impl ZmpRealisation {
 /// from the nominal orbit of `out` (the nominal exchange state, Ť back in time).
 fn ankle_zmp(pendulum_constant: f32, gain: f32, com: &ComState, out: &FootstepOutput) -> [f64; 2] {
     let nominal_now = lipm::predict(
-        pendulum_constant,
+        lipm::PendulumConstants::uniform(pendulum_constant),
         &out.nominal,
         &Zmp::default(),
         -out.nominal_step_time,
@@ -355,7 +355,7 @@ pub fn nominal_step_start(config: &FootstepConfig, command: &Command, support: S
     let shape = config.shape();
     let n = footstep::reference::reference_trajectory(&shape, command, support);
     lipm::predict(
-        config.pendulum_constant,
+        shape.constants(),
         &n.exchange_state,
         &Zmp::default(),
         -n.step_duration,

@@ -173,7 +173,7 @@ pub(crate) fn sagittal_zmp_offset(
     step_time: f32,
 ) -> f32 {
     let z = zmp_offset_to_reach(
-        params.shape.pendulum_constant,
+        params.shape.sagittal_pendulum_constant,
         com.sagittal(),
         nominal_exchange,
         step_time,
@@ -304,8 +304,11 @@ pub(crate) fn step_time(
             _ => (0.0, StepTimeCase::Immediate),
         },
     };
-    let (t, case) = match time_to_sagittal_limit(pendulum_constant, com, params.sagittal_com_limit)
-    {
+    let (t, case) = match time_to_sagittal_limit(
+        params.shape.sagittal_pendulum_constant,
+        com,
+        params.sagittal_com_limit,
+    ) {
         Some(t_sag) if t_sag < lateral_time => (t_sag, StepTimeCase::SagittalLimit),
         _ => (lateral_time, lateral_case),
     };
@@ -464,14 +467,14 @@ pub(crate) fn balance_control(
         x: sagittal_zmp_offset(params, com, nominal_exchange.sagittal(), t),
         y: zmp_y,
     };
-    let achievable = lipm::predict(pendulum_constant, com, &zmp, t);
+    let achievable = lipm::predict(params.shape.constants(), com, &zmp, t);
     let sagittal = match params.sagittal_step {
         SagittalStepStrategy::Symmetric => symmetric_sagittal_step(&achievable),
         SagittalStepStrategy::NextStepDeadbeat => {
             // The next step (on the other foot) has the same ξ_x and the same nominal
             // duration as this one.
             deadbeat_sagittal_step(
-                pendulum_constant,
+                params.shape.sagittal_pendulum_constant,
                 &achievable,
                 nominal_exchange.x,
                 nominal.step_duration,
@@ -645,7 +648,12 @@ mod tests {
     fn eq28_case_a_lateral_exchange() {
         let (s, duration) = nominal_on_right(Command::default());
         // Half-way through the nominal step, on the orbit.
-        let com = lipm::predict(pendulum_constant(), &s, &Zmp::default(), -0.5 * duration);
+        let com = lipm::predict(
+            lipm::PendulumConstants::uniform(pendulum_constant()),
+            &s,
+            &Zmp::default(),
+            -0.5 * duration,
+        );
         let (t, case) = step_time(&params(), &com, s.y, 0.0, Side::Right);
         assert_eq!(case, StepTimeCase::LateralExchange);
         assert!((t - 0.5 * duration).abs() < 1e-4);
@@ -654,7 +662,12 @@ mod tests {
     #[test]
     fn eq28_case_b_sagittal_limit_first() {
         let (s, duration) = nominal_on_right(Command::default());
-        let mut com = lipm::predict(pendulum_constant(), &s, &Zmp::default(), -0.5 * duration);
+        let mut com = lipm::predict(
+            lipm::PendulumConstants::uniform(pendulum_constant()),
+            &s,
+            &Zmp::default(),
+            -0.5 * duration,
+        );
         com.vx = 0.8; // racing forward: reaches c_x^max = 0.15 long before s_y
         let (t, case) = step_time(&params(), &com, s.y, 0.0, Side::Right);
         assert_eq!(case, StepTimeCase::SagittalLimit);

@@ -51,8 +51,13 @@ pub enum SagittalStepStrategy {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct FootstepConfig {
-    /// C: pendulum constant of ẍ = C²x (Eq. 13), 1/s. Fitted, not √(g/h).
+    /// C: pendulum constant of ẍ = C²x (Eq. 13), 1/s. Fitted, not √(g/h). The
+    /// lateral axis's; the sagittal axis has its own, `sagittal_pendulum_constant`.
     pub pendulum_constant: f32,
+    /// C_x: the sagittal axis's pendulum constant, 1/s. The paper fits one C for both
+    /// axes (the default: equal to `pendulum_constant`); a robot whose sagittal
+    /// dynamics differ fits its own (`docs/paper-notes.md`, N12).
+    pub sagittal_pendulum_constant: f32,
     /// α: lateral apex distance of the reference trajectory (Fig. 7b), m.
     pub lateral_apex_distance: f32,
     /// δ: minimal lateral support-exchange distance, m. Must exceed α.
@@ -129,6 +134,7 @@ impl Default for FootstepConfig {
         let sagittal_exchange = 0.25 * math::sinh(pendulum_constant * tau) / pendulum_constant;
         FootstepConfig {
             pendulum_constant,
+            sagittal_pendulum_constant: pendulum_constant,
             lateral_apex_distance: alpha,
             min_lateral_exchange: delta,
             max_lateral_exchange: 0.225,
@@ -169,6 +175,12 @@ impl FootstepConfig {
         check::range(
             "footstep.pendulum_constant",
             self.pendulum_constant,
+            0.5,
+            20.0,
+        )?;
+        check::range(
+            "footstep.sagittal_pendulum_constant",
+            self.sagittal_pendulum_constant,
             0.5,
             20.0,
         )?;
@@ -334,6 +346,7 @@ impl FootstepConfig {
     pub fn shape(&self) -> ReferenceShape {
         ReferenceShape {
             pendulum_constant: self.pendulum_constant,
+            sagittal_pendulum_constant: self.sagittal_pendulum_constant,
             lateral_apex_distance: self.lateral_apex_distance,
             min_lateral_exchange: self.min_lateral_exchange,
             max_lateral_exchange: self.max_lateral_exchange,

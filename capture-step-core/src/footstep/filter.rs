@@ -14,6 +14,7 @@
 use super::config::FootstepConfig;
 #[cfg(test)]
 use super::lipm;
+use super::lipm::PendulumConstants;
 use crate::math;
 use crate::types::ComState;
 #[cfg(test)]
@@ -23,8 +24,8 @@ use crate::types::Zmp;
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub(crate) struct FilterParams {
-    /// C, 1/s.
-    pub(crate) pendulum_constant: f32,
+    /// C of each axis, 1/s.
+    pub(crate) pendulum_constant: PendulumConstants,
     /// k of Eq. (26): blend gain per unit of ‖rx − mx‖ (1/(m or m/s)).
     pub(crate) gain: f32,
     /// ε of Eq. (25): step-noise suppression time, s.
@@ -41,7 +42,7 @@ impl FootstepConfig {
     /// The parameters of the predictive filter.
     pub(crate) fn filter_params(&self) -> FilterParams {
         FilterParams {
-            pendulum_constant: self.pendulum_constant,
+            pendulum_constant: self.shape().constants(),
             gain: self.filter_gain,
             step_noise_time: self.step_noise_time,
             latency: self.latency,
@@ -181,7 +182,7 @@ impl PredictiveFilter {
     #[cfg(test)]
     /// Advances the model state mx by `t` seconds of the LIPM with ZMP offset `zmp`
     /// (Eq. 20), and t_s with it. A model that is not initialised stays as it is.
-    pub(crate) fn advance(&mut self, pendulum_constant: f32, zmp: &Zmp, t: f32) {
+    pub(crate) fn advance(&mut self, pendulum_constant: PendulumConstants, zmp: &Zmp, t: f32) {
         if self.initialised {
             self.model = lipm::predict(pendulum_constant, &self.model, zmp, t);
         }
@@ -250,7 +251,7 @@ mod tests {
     use super::*;
 
     const P: FilterParams = FilterParams {
-        pendulum_constant: 1.995,
+        pendulum_constant: PendulumConstants::uniform(1.995),
         gain: 0.5,
         step_noise_time: 0.07,
         latency: 0.05,
@@ -294,10 +295,10 @@ mod tests {
         };
         for _ in 0..40 {
             let out = f.update(&P, &truth, &zmp, 0.01);
-            let ahead = lipm::predict(1.995, &truth, &zmp, 0.05);
+            let ahead = lipm::predict(PendulumConstants::uniform(1.995), &truth, &zmp, 0.05);
             assert!(out.model.distance(&truth) < 1e-4);
             assert!(out.predicted.distance(&ahead) < 1e-4);
-            truth = lipm::predict(1.995, &truth, &zmp, 0.01);
+            truth = lipm::predict(PendulumConstants::uniform(1.995), &truth, &zmp, 0.01);
         }
     }
 
@@ -313,7 +314,7 @@ mod tests {
         };
         f.update(&P, &truth, &zero, 0.01);
         for _ in 0..20 {
-            truth = lipm::predict(1.995, &truth, &zero, 0.01);
+            truth = lipm::predict(PendulumConstants::uniform(1.995), &truth, &zero, 0.01);
             f.update(&P, &truth, &zero, 0.01);
         }
         // A push: +0.5 m/s.
@@ -322,7 +323,7 @@ mod tests {
         let mut err = (before.vx - truth.vx).abs();
         assert!(err > 0.2, "one tick does not take the whole jump (b < 1)");
         for _ in 0..100 {
-            truth = lipm::predict(1.995, &truth, &zero, 0.01);
+            truth = lipm::predict(PendulumConstants::uniform(1.995), &truth, &zero, 0.01);
             let m = f.update(&P, &truth, &zero, 0.01).model;
             let e = (m.vx - truth.vx).abs();
             assert!(e <= err + 1e-4, "the error never grows");
@@ -361,7 +362,7 @@ mod tests {
             f.relocate(0.0, 0.0);
             let mut worst = 0.0f32;
             for _ in 0..150 {
-                truth = lipm::predict(1.995, &truth, &zero, 0.01);
+                truth = lipm::predict(PendulumConstants::uniform(1.995), &truth, &zero, 0.01);
                 let m = f.update(&params, &truth, &zero, 0.01).model;
                 worst = worst.max(m.distance(&truth));
             }

@@ -177,18 +177,51 @@ pub fn time_to_velocity(pendulum_constant: f32, target_velocity: f32, start: Axi
     }
 }
 
+/// The pendulum constants of the two axes, 1/s: ẍ = C_x²·(x − Z_x) sagittally and
+/// ÿ = C_y²·(y − Z_y) laterally.
+///
+/// The paper fits one C for both axes (Section 6.1); a robot whose sagittal dynamics
+/// differ from its lateral ones (compliant ankles against a compliant hip roll) fits
+/// one per axis (`docs/paper-notes.md`, N12). With both equal every result is the
+/// paper's, bit for bit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct PendulumConstants {
+    /// C_x, sagittal, 1/s.
+    pub sagittal: f32,
+    /// C_y, lateral, 1/s.
+    pub lateral: f32,
+}
+
+impl PendulumConstants {
+    /// One C for both axes (the paper's model).
+    pub const fn uniform(pendulum_constant: f32) -> PendulumConstants {
+        PendulumConstants {
+            sagittal: pendulum_constant,
+            lateral: pendulum_constant,
+        }
+    }
+}
+
 /// Eq. (20) (with the printed typos corrected, see `docs/paper-notes.md`):
-/// LIPMPREDICT(c, Z, t), the CoM state after `t` seconds with a constant ZMP offset Z.
-pub fn predict(pendulum_constant: f32, com: &ComState, zmp: &Zmp, t: f32) -> ComState {
-    let ct = pendulum_constant * t;
-    let (ch, sh) = (math::cosh(ct), math::sinh(ct));
+/// LIPMPREDICT(c, Z, t), the CoM state after `t` seconds with a constant ZMP offset Z,
+/// each axis with its own pendulum constant.
+pub fn predict(constants: PendulumConstants, com: &ComState, zmp: &Zmp, t: f32) -> ComState {
+    let (cx, cy) = (constants.sagittal, constants.lateral);
+    let (chx, shx) = (math::cosh(cx * t), math::sinh(cx * t));
+    // One C for both axes (the paper's model) costs one cosh and one sinh, as before.
+    let (chy, shy) = if cy.to_bits() == cx.to_bits() {
+        (chx, shx)
+    } else {
+        (math::cosh(cy * t), math::sinh(cy * t))
+    };
     let px = com.x - zmp.x;
     let py = com.y - zmp.y;
     ComState {
-        x: px * ch + com.vx / pendulum_constant * sh + zmp.x,
-        vx: px * pendulum_constant * sh + com.vx * ch,
-        y: py * ch + com.vy / pendulum_constant * sh + zmp.y,
-        vy: py * pendulum_constant * sh + com.vy * ch,
+        x: px * chx + com.vx / cx * shx + zmp.x,
+        vx: px * cx * shx + com.vx * chx,
+        y: py * chy + com.vy / cy * shy + zmp.y,
+        vy: py * cy * shy + com.vy * chy,
     }
 }
 
@@ -251,7 +284,7 @@ mod tests {
         ) {
             let c = ComState { x, vx, y, vy };
             let z = Zmp { x: zx, y: zy };
-            let p = predict(C, &c, &z, t);
+            let p = predict(PendulumConstants::uniform(C), &c, &z, t);
             let sx = predict_axis(C, t, AxisState { position: x - zx, velocity: vx });
             let sy = predict_axis(C, t, AxisState { position: y - zy, velocity: vy });
             prop_assert!((p.x - (sx.position + zx)).abs() < 1e-5);
@@ -259,9 +292,35 @@ mod tests {
             prop_assert!((p.y - (sy.position + zy)).abs() < 1e-5);
             prop_assert!((p.vy - sy.velocity).abs() < 1e-5);
             // The lateral axis is independent of the sagittal velocity (the Eq. 20 typo).
-            let p2 = predict(C, &ComState { vx: vx + 0.5, ..c }, &z, t);
+            let p2 = predict(PendulumConstants::uniform(C), &ComState { vx: vx + 0.5, ..c }, &z, t);
             prop_assert_eq!(p.y, p2.y);
             prop_assert_eq!(p.vy, p2.vy);
+        }
+
+        /// Two pendulum constants: each axis follows its own closed form (Eqs. 14–15
+        /// with its C), and the lateral result does not depend on C_x.
+        #[test]
+        fn predict_per_axis_constants(
+            x in -0.3f32..0.3, vx in -1.0f32..1.0, y in -0.3f32..0.3, vy in -1.0f32..1.0,
+            cx in 0.5f32..15.0, cy in 0.5f32..15.0, t in 0.0f32..0.5,
+        ) {
+            let c = ComState { x, vx, y, vy };
+            let z = Zmp { x: 0.01, y: -0.02 };
+            let p = predict(PendulumConstants { sagittal: cx, lateral: cy }, &c, &z, t);
+            let ex = |k: f32, p0: f32, v0: f32| {
+                let (p0, v0, k, t) = (f64::from(p0), f64::from(v0), f64::from(k), f64::from(t));
+                (p0 * libm::cosh(k * t) + v0 / k * libm::sinh(k * t), p0 * k * libm::sinh(k * t) + v0 * libm::cosh(k * t))
+            };
+            let (px, pvx) = ex(cx, x - 0.01, vx);
+            let (py, pvy) = ex(cy, y + 0.02, vy);
+            let tol = |v: f64| 1e-4 * (1.0 + v.abs());
+            prop_assert!((f64::from(p.x) - (px + 0.01)).abs() < tol(px));
+            prop_assert!((f64::from(p.vx) - pvx).abs() < tol(pvx));
+            prop_assert!((f64::from(p.y) - (py - 0.02)).abs() < tol(py));
+            prop_assert!((f64::from(p.vy) - pvy).abs() < tol(pvy));
+            let q = predict(PendulumConstants { sagittal: cx + 1.0, lateral: cy }, &c, &z, t);
+            prop_assert_eq!(p.y.to_bits(), q.y.to_bits());
+            prop_assert_eq!(p.vy.to_bits(), q.vy.to_bits());
         }
     }
 

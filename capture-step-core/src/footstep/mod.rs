@@ -26,6 +26,7 @@ use crate::math;
 use crate::types::{Amplitude, ComState, Command, Exchange, StepTimeCase, Zmp};
 use balance::Offset2;
 use filter::PredictiveFilter;
+use lipm::PendulumConstants;
 use reference::NominalStepTimer;
 use timeline::{FramedState, Period, StepLimits, Timeline};
 
@@ -275,7 +276,7 @@ impl FootstepController {
     pub fn update(&mut self, cfg: &FootstepConfig, input: &FootstepInput) -> FootstepOutput {
         let shape = cfg.shape();
         let filter_params = cfg.filter_params();
-        let pendulum_constant = cfg.pendulum_constant; // C
+        let constants = cfg.shape().constants(); // C_x, C_y
         let limits = StepLimits::of(cfg);
         let latency = cfg.latency;
         let dt = if input.dt > 0.0 && input.dt <= 10.0 * cfg.control_period {
@@ -337,9 +338,9 @@ impl FootstepController {
                     com: *self.filter.model(),
                     support: self.model_support,
                 };
-                let crossed =
-                    self.timeline
-                        .integrate(pendulum_constant, &limits, &mut state, from, latency);
+                let crossed = self
+                    .timeline
+                    .integrate(constants, &limits, &mut state, from, latency);
                 self.filter.set_model(state.com);
                 self.filter.advance_clock(from - latency);
                 if crossed.is_some() {
@@ -416,7 +417,7 @@ impl FootstepController {
                     None => (0.5 * dt, Zmp::default()),
                 };
                 let measured_landing = measured_landing(
-                    pendulum_constant,
+                    constants,
                     &self.previous_measurement,
                     &zmp_before,
                     dt - tau,
@@ -455,7 +456,7 @@ impl FootstepController {
             support: self.model_support,
         };
         self.timeline
-            .integrate(pendulum_constant, &limits, &mut predicted, latency, 0.0);
+            .integrate(constants, &limits, &mut predicted, latency, 0.0);
         if predicted.support != self.support {
             // The timeline does not reach back far enough (after a reset): take the
             // step at once with the newest footstep.
@@ -533,8 +534,7 @@ impl FootstepController {
             let footstep = balance::footstep_from_amplitude(&shape, &command, &nominal, &amplitude);
             let step_time = math::clamp(nominal_step_time, 0.0, cfg.max_step_time);
             // The open-loop gait commands no ZMP; predict the exchange state with Z = 0.
-            let achievable =
-                lipm::predict(pendulum_constant, &predicted, &Zmp::default(), step_time);
+            let achievable = lipm::predict(constants, &predicted, &Zmp::default(), step_time);
             FootstepOutput {
                 amplitude,
                 step_time,
@@ -560,19 +560,21 @@ impl FootstepController {
 /// after.x = (b.x − F.x)·cosh(Cτ) + b.ẋ/C·sinh(Cτ) for F (per axis), b the state at the
 /// exchange.
 fn measured_landing(
-    pendulum_constant: f32,
+    constants: PendulumConstants,
     before: &ComState,
     zmp_before: &Zmp,
     before_time: f32,
     after: &ComState,
     after_time: f32,
 ) -> Offset2 {
-    let b = lipm::predict(pendulum_constant, before, zmp_before, before_time);
-    let ct = pendulum_constant * after_time;
-    let (ch, th) = (math::cosh(ct), math::tanh(ct));
+    let b = lipm::predict(constants, before, zmp_before, before_time);
+    let axis = |k: f32, position: f32, velocity: f32, after: f32| {
+        let kt = k * after_time;
+        position + velocity / k * math::tanh(kt) - after / math::cosh(kt)
+    };
     Offset2 {
-        x: b.x + b.vx / pendulum_constant * th - after.x / ch,
-        y: b.y + b.vy / pendulum_constant * th - after.y / ch,
+        x: axis(constants.sagittal, b.x, b.vx, after.x),
+        y: axis(constants.lateral, b.y, b.vy, after.y),
     }
 }
 

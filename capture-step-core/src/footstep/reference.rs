@@ -8,8 +8,10 @@ use crate::types::{ComState, Command};
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct ReferenceShape {
-    /// C, 1/s.
+    /// C, 1/s: the lateral axis's (the nominal step time, Eq. 23's lateral part).
     pub pendulum_constant: f32,
+    /// C_x, 1/s: the sagittal axis's (Eq. 23's sagittal velocity).
+    pub sagittal_pendulum_constant: f32,
     /// α, lateral apex distance, m.
     pub lateral_apex_distance: f32,
     /// δ, minimal lateral support-exchange distance, m.
@@ -18,6 +20,16 @@ pub struct ReferenceShape {
     pub max_lateral_exchange: f32,
     /// σ, sagittal support-exchange displacement at V̌_x = 1, m.
     pub sagittal_exchange: f32,
+}
+
+impl ReferenceShape {
+    /// The pendulum constants of both axes.
+    pub fn constants(&self) -> crate::footstep::lipm::PendulumConstants {
+        crate::footstep::lipm::PendulumConstants {
+            sagittal: self.sagittal_pendulum_constant,
+            lateral: self.pendulum_constant,
+        }
+    }
 }
 
 /// Eq. (21): the nominal lateral support-exchange location ξ_y (m, support frame) for the
@@ -127,7 +139,7 @@ impl NominalGait {
         let xi_x = self.sagittal_exchange;
         let xi_y = self.lateral_exchange(support);
         let step_duration = self.step_duration;
-        let half = 0.5 * pendulum_constant * step_duration;
+        let half = 0.5 * shape.sagittal_pendulum_constant * step_duration;
         // coth(half) with half ≥ C·τ_δ > 0 for a validated shape.
         let coth = math::cosh(half) / math::sinh(half).max(1e-6);
         let alpha = shape.lateral_apex_distance;
@@ -135,7 +147,7 @@ impl NominalGait {
         NominalStep {
             exchange_state: ComState {
                 x: xi_x,
-                vx: pendulum_constant * xi_x * coth,
+                vx: shape.sagittal_pendulum_constant * xi_x * coth,
                 y: xi_y,
                 vy: support.sign() * lateral_speed,
             },
@@ -206,6 +218,7 @@ mod tests {
     fn shape() -> ReferenceShape {
         ReferenceShape {
             pendulum_constant: 1.995,
+            sagittal_pendulum_constant: 1.995,
             lateral_apex_distance: 0.1746,
             min_lateral_exchange: 0.1969,
             max_lateral_exchange: 0.225,

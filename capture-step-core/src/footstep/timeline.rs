@@ -14,7 +14,7 @@
 //! and the support exchange".
 
 use super::balance::Offset2;
-use super::lipm;
+use super::lipm::{self, PendulumConstants};
 use crate::joints::Side;
 use crate::math;
 use crate::types::{ComState, Zmp};
@@ -236,7 +236,7 @@ impl Timeline {
     /// exchange crossed (the new foot in the old foot's frame), if any.
     pub fn integrate(
         &self,
-        pendulum_constant: f32,
+        pendulum_constant: PendulumConstants,
         limits: &StepLimits,
         state: &mut FramedState,
         from: f32,
@@ -311,7 +311,7 @@ impl Timeline {
 }
 
 /// The LIPM over `t` seconds (Eq. 20), nothing for `t ≤ 0`.
-fn free(pendulum_constant: f32, com: &ComState, zmp: &Zmp, t: f32) -> ComState {
+fn free(pendulum_constant: PendulumConstants, com: &ComState, zmp: &Zmp, t: f32) -> ComState {
     if t > 0.0 {
         lipm::predict(pendulum_constant, com, zmp, t)
     } else {

@@ -1,0 +1,547 @@
+//! Actuator model: static gravity compensation for compliant position servos.
+//!
+//! The paper's robot runs its Dynamixel servos in a compliant, low-gain position mode
+//! (Section 7). A position servo with proportional gain K (N·m/rad) holding a load
+//! torque τ settles at an error τ/K: at the factory gain (MX-106, P = 32: K ≈ 45 N·m/rad
+//! per servo) a support leg carrying 17.5 kg with the CoM 5 cm ahead of the ankle sags
+//! by 0.1 rad at the ankle alone, and the sag changes with every support exchange. The
+//! NimbRo robots that the paper's framework was built on do not let the servos sag:
+//! their actuator layer adds a model-predicted torque to each goal position
+//! (M. Schwarz, S. Behnke, "Compliant robot behavior using servo actuator models
+//! identified by iterative learning control", RoboCup Symposium 2013: "we apply the
+//! learned actuator models to our humanoid soccer robot NimbRo-OP").
+//!
+//! This module is the simplest version of that layer: a **static** model, no dynamics,
+//! no friction.
+//! - A **lumped-mass model**: the upper body (trunk, arms, head) as one mass at a point
+//!   fixed in the trunk frame, each leg as four masses (the hip block at the hip joint,
+//!   the thigh and the shank at their link midpoints, the foot at its sole centre).
+//! - **Which leg carries the body**: a weight share per leg from the motion phase μ: the
+//!   support leg of Eq. (7)'s case split carries all of it, and the weight moves from
+//!   one leg to the other linearly over `weight_transfer_phase` rad around each expected
+//!   support exchange (μ = 0 and μ = ±π). The phase is the commanded one, so the
+//!   compensation is open loop: it uses no sensor.
+//! - **Gravity** points along the support foot's −z axis: the commanded pose has the
+//!   support sole flat on level ground.
+//! - **Torque at each leg joint**: a leg with weight share w holds the share w of the
+//!   gravity moment of everything above the joint (the body it carries) and the share
+//!   1 − w of the moment of the leg below the joint (the part it holds up in swing):
+//!   τ_j = a_j · (w·M_above − (1 − w)·M_below), with a_j the joint axis and
+//!   M = Σ m_i (p_i − p_j) × g the moment about the joint point p_j (all in the trunk
+//!   frame).
+//! - **Goal offset**: Δq_j = τ_j / K_j, K_j the joint's stiffness (two servos in
+//!   parallel: twice one servo's), clamped to ±`max_offset`.
+//!
+//! Frames and conventions: the trunk frame of [`crate::estimation::kinematics`], the
+//! joint conventions of [`crate::joints`] (right-hand rotations about +x, +y, +z). The
+//! servo applies τ = K·(q_goal − q) to the joint's distal body, so q settles at the
+//! commanded angle when q_goal = q_commanded + τ/K.
+//!
+//! Why our own code: no `no_std` crate computes static joint torques of a humanoid's
+//! leg chain from a lumped-mass model; the arithmetic is a few cross products on the
+//! chain the kinematics module already has.
+
+use crate::config_error::{ConfigError, check};
+use crate::estimation::kinematics::{KinematicModel, Mat3, Vec3, hip_position, tilt_rotation};
+use crate::joints::{JointArray, JointId, LegJoints, Side};
+use crate::math::{self, PI};
+use crate::motion::primitives::leg_phase;
+use core::ops::{Add, Sub};
+
+/// Standard gravity, m/s².
+pub const GRAVITY: f32 = 9.806_65;
+
+/// A point in the trunk frame, m (x forward, y left, z up).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct Position {
+    /// Forward, m.
+    pub x: f32,
+    /// Left, m.
+    pub y: f32,
+    /// Up, m.
+    pub z: f32,
+}
+
+/// The lumped-mass model of the robot (kg, and m in the trunk frame).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
+pub struct LumpedMassModel {
+    /// Trunk, arms and head, kg.
+    pub upper_body_mass: f32,
+    /// The upper body's centre of mass relative to the hip midpoint, trunk frame, m
+    /// (x forward, y left, z up).
+    pub upper_body_com: Position,
+    /// Per leg: the masses at the hip joint (hip yaw and roll servos and brackets), kg.
+    pub hip_mass: f32,
+    /// Per leg: the thigh, at the midpoint of hip and knee, kg.
+    pub thigh_mass: f32,
+    /// Per leg: the shank, at the midpoint of knee and ankle, kg.
+    pub shank_mass: f32,
+    /// Per leg: the ankle block and the foot, at the sole centre, kg.
+    pub foot_mass: f32,
+    /// Half the sole's length (foot frame x), m: the centre of pressure stays within.
+    pub sole_half_length: f32,
+    /// Half the sole's width (foot frame y), m.
+    pub sole_half_width: f32,
+}
+
+impl Default for LumpedMassModel {
+    /// The reference robot's 17.5 kg (reference-robot.md), split as the simulator's
+    /// NimbRo-OP2-class model splits it.
+    fn default() -> Self {
+        LumpedMassModel {
+            upper_body_mass: 9.5,
+            upper_body_com: Position {
+                x: 0.0,
+                y: 0.0,
+                z: 0.19,
+            },
+            hip_mass: 0.85,
+            thigh_mass: 1.3,
+            shank_mass: 1.0,
+            foot_mass: 0.85,
+            sole_half_length: 0.15,
+            sole_half_width: 0.085,
+        }
+    }
+}
+
+impl LumpedMassModel {
+    /// One leg's mass, kg.
+    pub fn leg_mass(&self) -> f32 {
+        self.hip_mass + self.thigh_mass + self.shank_mass + self.foot_mass
+    }
+
+    /// The whole robot's mass, kg.
+    pub fn total_mass(&self) -> f32 {
+        self.upper_body_mass + 2.0 * self.leg_mass()
+    }
+}
+
+/// The position-servo stiffness of each leg joint, N·m/rad (both legs alike).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
+pub struct LegStiffness {
+    /// Hip yaw, N·m/rad.
+    pub hip_yaw: f32,
+    /// Hip roll, N·m/rad.
+    pub hip_roll: f32,
+    /// Hip pitch, N·m/rad.
+    pub hip_pitch: f32,
+    /// Knee, N·m/rad.
+    pub knee: f32,
+    /// Ankle pitch, N·m/rad.
+    pub ankle_pitch: f32,
+    /// Ankle roll, N·m/rad.
+    pub ankle_roll: f32,
+}
+
+impl Default for LegStiffness {
+    /// MX-106 at P = 32, 12 V (servo-model.md: 44.8 N·m/rad per servo), two servos on
+    /// every leg joint but hip yaw.
+    fn default() -> Self {
+        LegStiffness {
+            hip_yaw: 44.8,
+            hip_roll: 89.6,
+            hip_pitch: 89.6,
+            knee: 89.6,
+            ankle_pitch: 89.6,
+            ankle_roll: 89.6,
+        }
+    }
+}
+
+impl LegStiffness {
+    /// The stiffnesses in the order of [`LegJoints`]' fields (hip yaw, hip roll, hip
+    /// pitch, knee, ankle pitch, ankle roll).
+    pub fn as_array(&self) -> [f32; 6] {
+        [
+            self.hip_yaw,
+            self.hip_roll,
+            self.hip_pitch,
+            self.knee,
+            self.ankle_pitch,
+            self.ankle_roll,
+        ]
+    }
+}
+
+/// Configuration of the actuator model.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
+pub struct ActuationConfig {
+    /// Add the gravity compensation to the leg joints' goals (`false`: the targets are
+    /// the motion generator's joint angles as they are).
+    pub gravity_compensation: bool,
+    /// The lumped-mass model.
+    pub mass: LumpedMassModel,
+    /// The servos' stiffness.
+    pub stiffness: LegStiffness,
+    /// Motion-phase span over which the body's weight moves from one leg to the other,
+    /// centred on each expected support exchange, rad.
+    pub weight_transfer_phase: f32,
+    /// Largest goal offset per joint, rad.
+    pub max_offset: f32,
+    /// How much of the measured trunk tilt sets the direction of gravity, in [0, 1]:
+    /// 0 takes gravity along the support foot's normal in the commanded pose (pure
+    /// feedforward), 1 takes it from the estimated trunk roll and pitch, so a robot
+    /// leaning on its ankle gets the torque that holds the lean (the paper's "stiff
+    /// ankle", made of a compliant servo and this model).
+    pub tilt_feedback: f32,
+}
+
+impl Default for ActuationConfig {
+    fn default() -> Self {
+        ActuationConfig {
+            gravity_compensation: false,
+            mass: LumpedMassModel::default(),
+            stiffness: LegStiffness::default(),
+            weight_transfer_phase: 0.6,
+            max_offset: 0.25,
+            tilt_feedback: 0.0,
+        }
+    }
+}
+
+impl ActuationConfig {
+    /// Checks every parameter; the error names the first offending one.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let m = &self.mass;
+        check::range(
+            "actuation.mass.upper_body_mass",
+            m.upper_body_mass,
+            0.1,
+            500.0,
+        )?;
+        for (name, v) in [
+            ("actuation.mass.upper_body_com.x", m.upper_body_com.x),
+            ("actuation.mass.upper_body_com.y", m.upper_body_com.y),
+            ("actuation.mass.upper_body_com.z", m.upper_body_com.z),
+        ] {
+            check::range(name, v, -2.0, 2.0)?;
+        }
+        for (name, v) in [
+            ("actuation.mass.hip_mass", m.hip_mass),
+            ("actuation.mass.thigh_mass", m.thigh_mass),
+            ("actuation.mass.shank_mass", m.shank_mass),
+            ("actuation.mass.foot_mass", m.foot_mass),
+        ] {
+            check::range(name, v, 0.0, 100.0)?;
+        }
+        check::range(
+            "actuation.mass.sole_half_length",
+            m.sole_half_length,
+            0.005,
+            0.5,
+        )?;
+        check::range(
+            "actuation.mass.sole_half_width",
+            m.sole_half_width,
+            0.005,
+            0.5,
+        )?;
+        let k = &self.stiffness;
+        for (name, v) in [
+            ("actuation.stiffness.hip_yaw", k.hip_yaw),
+            ("actuation.stiffness.hip_roll", k.hip_roll),
+            ("actuation.stiffness.hip_pitch", k.hip_pitch),
+            ("actuation.stiffness.knee", k.knee),
+            ("actuation.stiffness.ankle_pitch", k.ankle_pitch),
+            ("actuation.stiffness.ankle_roll", k.ankle_roll),
+        ] {
+            check::range(name, v, 0.1, 10_000.0)?;
+        }
+        check::range(
+            "actuation.weight_transfer_phase",
+            self.weight_transfer_phase,
+            0.01,
+            PI,
+        )?;
+        check::range("actuation.max_offset", self.max_offset, 0.0, 1.0)?;
+        check::range("actuation.tilt_feedback", self.tilt_feedback, 0.0, 1.0)?;
+        Ok(())
+    }
+}
+
+/// The share of the body's weight that leg `side` carries at motion phase μ (in
+/// [0, 1]; the two legs' shares add up to 1).
+///
+/// A leg's own phase φ (Eq. 8) is ≤ 0 in support: the share is 1 inside its support
+/// half, 0 inside its swing half, and linear over `transfer` rad centred on φ = 0
+/// (the weight leaves) and φ = ±π (the weight arrives). Non-finite μ counts as 0, a
+/// non-finite or non-positive `transfer` as an instant exchange.
+pub fn support_weight(side: Side, phase: f32, transfer: f32) -> f32 {
+    let phi = leg_phase(side, phase);
+    let half = if transfer.is_finite() && transfer > 0.0 {
+        0.5 * if transfer < PI { transfer } else { PI }
+    } else {
+        1.0e-6
+    };
+    let weight = if phi.abs() <= 0.5 * PI {
+        // Near φ = 0: support ends (φ < 0 → 1, φ > 0 → 0).
+        0.5 - 0.5 * phi / half
+    } else {
+        // Near φ = ±π: support begins. ψ = φ ∓ π, negative just before π (end of swing).
+        let psi = if phi > 0.0 { phi - PI } else { phi + PI };
+        0.5 + 0.5 * psi / half
+    };
+    math::clamp(weight, 0.0, 1.0)
+}
+
+/// One leg's joint points and axes in the trunk frame (m, unit vectors).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LegFrames {
+    /// Hip joint point (yaw, roll and pitch axes meet here).
+    pub hip: Vec3,
+    /// Knee joint point.
+    pub knee: Vec3,
+    /// Ankle joint point (pitch and roll axes meet here).
+    pub ankle: Vec3,
+    /// Sole centre.
+    pub sole: Vec3,
+    /// Axes in the order hip yaw, hip roll, hip pitch, knee, ankle pitch, ankle roll.
+    pub axes: [Vec3; 6],
+    /// The foot's orientation (foot frame → trunk frame).
+    pub foot_orientation: Mat3,
+}
+
+/// The joint points and axes of one leg at joint angles `leg` (the chain of
+/// [`crate::estimation::kinematics::leg_forward_kinematics`]). Six `sin_cos` calls.
+pub fn leg_frames(model: &KinematicModel, side: Side, leg: &LegJoints) -> LegFrames {
+    let yaw = math::sin_cos(leg.hip_yaw);
+    let roll = math::sin_cos(leg.hip_roll);
+    let (s_thigh, c_thigh) = math::sin_cos(leg.hip_pitch);
+    let (s_shank, c_shank) = math::sin_cos(leg.hip_pitch + leg.knee);
+    let foot_pitch = math::sin_cos(leg.hip_pitch + leg.knee + leg.ankle_pitch);
+    let foot_roll = math::sin_cos(leg.ankle_roll);
+    let rot_yaw = Mat3::rot_z(yaw);
+    let yaw_roll = rot_yaw.mul(&Mat3::rot_x(roll));
+    let hip = hip_position(model, side);
+    let hip_to_knee = Vec3::new(
+        -model.thigh_length * s_thigh,
+        0.0,
+        -model.thigh_length * c_thigh,
+    );
+    let knee_to_ankle = Vec3::new(
+        -model.shank_length * s_shank,
+        0.0,
+        -model.shank_length * c_shank,
+    );
+    let knee = hip.add(yaw_roll.mul_vec(hip_to_knee));
+    let ankle = knee.add(yaw_roll.mul_vec(knee_to_ankle));
+    let foot_orientation = yaw_roll.mul(&Mat3::rot_y(foot_pitch).mul(&Mat3::rot_x(foot_roll)));
+    let sole = ankle.add(foot_orientation.mul_vec(Vec3::new(0.0, 0.0, -model.foot_height)));
+    let pitch_axis = yaw_roll.column(1);
+    LegFrames {
+        hip,
+        knee,
+        ankle,
+        sole,
+        axes: [
+            Vec3::new(0.0, 0.0, 1.0),
+            rot_yaw.column(0),
+            pitch_axis,
+            pitch_axis,
+            pitch_axis,
+            foot_orientation.column(0),
+        ],
+        foot_orientation,
+    }
+}
+
+/// The point masses of one leg: (mass kg, position in the trunk frame m), in the order
+/// hip block, thigh, shank, foot.
+fn leg_masses(mass: &LumpedMassModel, frames: &LegFrames) -> [(f32, Vec3); 4] {
+    [
+        (mass.hip_mass, frames.hip),
+        (mass.thigh_mass, frames.hip.add(frames.knee).scale(0.5)),
+        (mass.shank_mass, frames.knee.add(frames.ankle).scale(0.5)),
+        (mass.foot_mass, frames.sole),
+    ]
+}
+
+/// Σ mᵢ·(pᵢ − pivot) × g over `masses` (N·m, trunk frame), `gravity` the acceleration
+/// vector (m/s²).
+fn gravity_moment(masses: &[(f32, Vec3)], pivot: Vec3, gravity: Vec3) -> Vec3 {
+    masses.iter().fold(Vec3::ZERO, |sum, &(m, p)| {
+        sum.add(p.sub(pivot).cross(gravity.scale(m)))
+    })
+}
+
+/// The static joint torques of both legs' joints (N·m, in [`LegJoints`]' field order,
+/// left then right), at the commanded joint angles and motion phase; the torque a
+/// joint's servo applies to its distal body. `tilt` is the trunk's (roll, pitch) in rad
+/// that sets the direction of gravity, `None` for gravity along the carrying foot's
+/// normal.
+pub fn leg_gravity_torques(
+    config: &ActuationConfig,
+    model: &KinematicModel,
+    joints: &JointArray<f32>,
+    phase: f32,
+    tilt: Option<(f32, f32)>,
+) -> [[f32; 6]; 2] {
+    let left = leg_frames(model, Side::Left, &joints.leg(Side::Left));
+    let right = leg_frames(model, Side::Right, &joints.leg(Side::Right));
+    let w_left = support_weight(Side::Left, phase, config.weight_transfer_phase);
+    let w_right = 1.0 - w_left;
+    let gravity = match tilt {
+        // The measured trunk tilt (roll, pitch): gravity in the trunk frame.
+        Some((roll, pitch)) => tilt_rotation(roll, pitch)
+            .transpose()
+            .mul_vec(Vec3::new(0.0, 0.0, -GRAVITY)),
+        // Gravity along the carrying foot's −z (its sole flat on level ground).
+        None => {
+            let carrier = if w_left >= w_right { &left } else { &right };
+            carrier.foot_orientation.column(2).scale(-GRAVITY)
+        }
+    };
+    let Position {
+        x: ux,
+        y: uy,
+        z: uz,
+    } = config.mass.upper_body_com;
+    let upper = (
+        config.mass.upper_body_mass,
+        Vec3::new(ux, uy, uz - model.hip_offset_below_trunk),
+    );
+    let left_masses = leg_masses(&config.mass, &left);
+    let right_masses = leg_masses(&config.mass, &right);
+    let total_mass = config.mass.total_mass();
+    let weighted = |sum: Vec3, &(m, p): &(f32, Vec3)| sum.add(p.scale(m));
+    let com = left_masses
+        .iter()
+        .chain(right_masses.iter())
+        .fold(upper.1.scale(upper.0), weighted)
+        .scale(1.0 / total_mass);
+    [
+        leg_torques(
+            config,
+            &left,
+            &left_masses,
+            w_left,
+            com,
+            total_mass,
+            gravity,
+        ),
+        leg_torques(
+            config,
+            &right,
+            &right_masses,
+            w_right,
+            com,
+            total_mass,
+            gravity,
+        ),
+    ]
+}
+
+/// One leg's six joint torques (N·m): the leg carries the share `w` of the body
+/// (`total_mass` kg, CoM `com`), pressing through its centre of pressure, and holds up
+/// its own `masses` below each joint; `gravity` is the acceleration vector (m/s²), all
+/// in the trunk frame.
+fn leg_torques(
+    config: &ActuationConfig,
+    frames: &LegFrames,
+    masses: &[(f32, Vec3); 4],
+    w: f32,
+    com: Vec3,
+    total_mass: f32,
+    gravity: Vec3,
+) -> [f32; 6] {
+    // The CoM's projection along gravity onto this sole's plane (normal n).
+    let normal = frames.foot_orientation.column(2);
+    let down = normal.dot(gravity);
+    let ground = if down < -1.0e-3 {
+        com.add(gravity.scale(frames.sole.sub(com).dot(normal) / down))
+    } else {
+        com
+    };
+    // The leg's centre of pressure: under the CoM in single support, moving to its own
+    // sole centre as its share falls (the two legs' CoPs average to the CoM for a stance
+    // symmetric about it); a foot presses only through its sole, so the CoP stays
+    // inside the sole rectangle (half-extents in the foot frame).
+    let cop = ground.add(frames.sole.sub(ground).scale(1.0 - w));
+    let local = frames
+        .foot_orientation
+        .transpose()
+        .mul_vec(cop.sub(frames.sole));
+    let (half_length, half_width) = (config.mass.sole_half_length, config.mass.sole_half_width);
+    let local = Vec3::new(
+        math::clamp(local.x, -half_length, half_length),
+        math::clamp(local.y, -half_width, half_width),
+        0.0,
+    );
+    let cop = frames.sole.add(frames.foot_orientation.mul_vec(local));
+    // The ground's reaction on this leg, w·M·g upward, at the CoP.
+    let reaction = gravity.scale(-w * total_mass);
+    // Pivot and the masses distal to it, per joint: hip yaw, roll, pitch (the hip
+    // block sits on the hip point, so it adds nothing to the hip's moments), knee,
+    // ankle pitch and roll.
+    let [hip_block, thigh, shank, foot] = *masses;
+    let pivots = [
+        frames.hip,
+        frames.hip,
+        frames.hip,
+        frames.knee,
+        frames.ankle,
+        frames.ankle,
+    ];
+    let hip_distal = [hip_block, thigh, shank, foot];
+    let distal: [&[(f32, Vec3)]; 6] = [
+        &hip_distal,
+        &hip_distal,
+        &hip_distal,
+        &[shank, foot],
+        &[foot],
+        &[foot],
+    ];
+    let mut torques = [0.0; 6];
+    for (((torque, pivot), below), axis) in
+        torques.iter_mut().zip(pivots).zip(distal).zip(frames.axes)
+    {
+        // Equilibrium of the distal part: servo torque + reaction moment + its weight's
+        // moment = 0 about the joint.
+        let moment = cop
+            .sub(pivot)
+            .cross(reaction)
+            .add(gravity_moment(below, pivot, gravity));
+        *torque = -axis.dot(moment);
+    }
+    torques
+}
+
+/// Adds the gravity compensation τ_j/K_j (clamped to ±`max_offset`) to the leg joints
+/// of `targets` (rad, the core's joint conventions), at motion phase μ. Does nothing
+/// unless `config.gravity_compensation`. A non-finite offset (from non-finite
+/// targets, or a zero stiffness) is dropped: the target stays as it was.
+pub fn compensate(
+    config: &ActuationConfig,
+    model: &KinematicModel,
+    targets: &mut JointArray<f32>,
+    phase: f32,
+    tilt: Option<(f32, f32)>,
+) {
+    if !config.gravity_compensation {
+        return;
+    }
+    let [left, right] = leg_gravity_torques(config, model, targets, phase, tilt);
+    let stiffness = config.stiffness.as_array();
+    for (side, torques) in [(Side::Left, left), (Side::Right, right)] {
+        let ids: [JointId; 6] = crate::joints::leg_joint_ids(side);
+        for ((id, torque), k) in ids.into_iter().zip(torques).zip(stiffness) {
+            let raw = torque / k;
+            if raw.is_finite() {
+                targets[id] += math::clamp(raw, -config.max_offset, config.max_offset);
+            }
+        }
+    }
+}
