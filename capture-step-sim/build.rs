@@ -8,6 +8,10 @@ use std::path::PathBuf;
 
 fn main() {
     println!("cargo::rerun-if-env-changed=MUJOCO_DYNAMIC_LINK_DIR");
+    // Without the `mujoco` feature (the pendulum world only) nothing links MuJoCo.
+    if std::env::var_os("CARGO_FEATURE_MUJOCO").is_none() {
+        return;
+    }
     let dir = match std::env::var_os("MUJOCO_DYNAMIC_LINK_DIR") {
         Some(dir) => PathBuf::from(dir),
         None => {

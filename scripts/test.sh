@@ -29,4 +29,8 @@ echo "== Cortex-M4F firmware (QEMU): fmt, clippy, instructions per tick, bit-ide
 # Gates the shipped build (opt-level 3): max ≤ 15,000 instructions per tick and the
 # golden hash reproduced on the emulated M4F.
 MCU_PROFILES=release bash scripts/mcu-instructions.sh
+echo "== the root package without MuJoCo (capture-step-sim without its default feature)"
+# A MuJoCo folder that does not exist: mujoco-rs's build script would fail if anything
+# the root package builds depended on it.
+MUJOCO_DYNAMIC_LINK_DIR=/nonexistent cargo check -p capture-step --all-targets
 echo "== all checks passed"

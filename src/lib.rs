@@ -7,7 +7,8 @@
 //! - [`core`] — `capture-step-core`, the `no_std` controller;
 //! - [`pendulum_world`] — an exact linear-inverted-pendulum biped (host only) to test the
 //!   footstep controller against, with pushes, an open-loop baseline and the
-//!   capturability bound;
+//!   capturability bound (`capture_step_sim::pendulum`, re-exported; built without
+//!   the sim crate's MuJoCo feature, so this package needs no MuJoCo);
 //! - [`synthetic`] and [`golden`] — (from `capture-step-testkit`, `no_std`) a kinematic
 //!   robot that turns the controller's targets into sensor data, and the golden trace.
 #![forbid(unsafe_code)]
@@ -15,5 +16,5 @@
 
 pub use capture_step_core as core;
 
-pub mod pendulum_world;
+pub use capture_step_sim::pendulum as pendulum_world;
 pub use capture_step_testkit::{golden, synthetic};

@@ -3,9 +3,20 @@
 //! ```text
 //! capture-step-sim walk --robot capture-step-sim/robots/nimbro-op2-class \
 //!     --command 0.3,0,0 --duration 20 --json out/walk.json --csv out/walk.csv --seed 1
+//! capture-step-sim walk --schedule "1:0,0,0;5:0.3,0,0;12:0,0.3,0;19:0,0,0.3;26:stop" \
+//!     --duration 30 --plot out/sim/plots
+//! capture-step-sim survey --commands "0,0,0;0.3,0,0" --seeds 1..20 --duration 30
+//! capture-step-sim tune --generations 10 --out out/sim/tuned.toml
 //! ```
+use capture_step_sim::analysis::{FootstepError, footstep_error, footsteps};
 use capture_step_sim::log::write_csv;
-use capture_step_sim::sim::{Scenario, run_robot};
+use capture_step_sim::plot::write_walk_plots;
+use capture_step_sim::schedule::{Schedule, SegmentResult, segment_results};
+use capture_step_sim::sim::{Scenario, run_schedule};
+use capture_step_sim::survey::{parse_commands, parse_seeds, survey, table, thread_pool};
+use capture_step_sim::tune::{
+    DEFAULT_PARAMETERS, TuneSettings, apply_overrides, best_config_toml, parse_parameters, tune,
+};
 use capture_step_sim::{Robot, SimError};
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -53,6 +64,109 @@ enum Cmd {
         /// Write a video of the run here (.mp4, or .gif); needs the `video` feature and ffmpeg.
         #[arg(long)]
         video: Option<PathBuf>,
+        /// A command schedule instead of --command: `T:VX,VY,VYAW;T:stop;…` (start times
+        /// in s; the robot stands before the first).
+        #[arg(long, conflicts_with_all = ["command", "stand", "schedule_file"], allow_hyphen_values = true)]
+        schedule: Option<String>,
+        /// A command schedule as a TOML file (`[[segment]]` with `start` and `command` or
+        /// `stop = true`).
+        #[arg(long, conflicts_with_all = ["command", "stand"])]
+        schedule_file: Option<PathBuf>,
+        /// Settling time after each schedule segment's start before its velocity is
+        /// averaged, s.
+        #[arg(long, default_value_t = 2.0)]
+        settle: f64,
+        /// Write SVG plots (top view, time traces, Fig. 5-style CoM) into this folder.
+        #[arg(long)]
+        plot: Option<PathBuf>,
+        /// A partial config.toml applied on top of the robot's (e.g. what `tune` wrote).
+        #[arg(long)]
+        overrides: Option<PathBuf>,
+    },
+    /// Seeds × commands on all cores; prints a summary table, writes every run as JSON.
+    Survey {
+        /// The robot folder (robot.xml, joints.toml, config.toml).
+        #[arg(long, default_value = "capture-step-sim/robots/nimbro-op2-class")]
+        robot: PathBuf,
+        /// Commands `VX,VY,VYAW;VX,VY,VYAW;…`.
+        #[arg(long, default_value = "0,0,0", allow_hyphen_values = true)]
+        commands: String,
+        /// Seeds: `A..B` (inclusive) and/or a list, e.g. `1..20` or `1,4,9`.
+        #[arg(long, default_value = "1..5")]
+        seeds: String,
+        /// Simulated time per run, s.
+        #[arg(long, default_value_t = 20.0)]
+        duration: f64,
+        /// Walk on the open-loop gait (capture steps off).
+        #[arg(long)]
+        open_loop: bool,
+        /// Threads (0: one per core).
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+        /// Write the survey (summary + every run) as JSON here.
+        #[arg(long)]
+        json: Option<PathBuf>,
+        /// A partial config.toml applied on top of the robot's.
+        #[arg(long)]
+        overrides: Option<PathBuf>,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Search gait parameters with CMA-ES against falls and velocity error.
+    Tune {
+        /// The robot folder (robot.xml, joints.toml, config.toml).
+        #[arg(long, default_value = "capture-step-sim/robots/nimbro-op2-class")]
+        robot: PathBuf,
+        /// Parameters to tune, `name[:scale]` (TOML paths of the controller config);
+        /// repeat the flag. Default: the halt pose and swing shape (see the README).
+        #[arg(long = "param")]
+        params: Vec<String>,
+        /// Commands to score on, `VX,VY,VYAW;…`.
+        #[arg(long, default_value = "0,0,0;0.3,0,0", allow_hyphen_values = true)]
+        commands: String,
+        /// Seeds of the sensor noise to score on (`A..B` and/or a list).
+        #[arg(long, default_value = "1..3")]
+        seeds: String,
+        /// Simulated time per rollout, s.
+        #[arg(long, default_value_t = 15.0)]
+        duration: f64,
+        /// Score closed loop (default: the open-loop gait, as the paper tunes the CPG).
+        #[arg(long)]
+        closed_loop: bool,
+        /// CMA-ES generations.
+        #[arg(long, default_value_t = 10)]
+        generations: usize,
+        /// CMA-ES population (default 4 + 3 ln n).
+        #[arg(long)]
+        population: Option<usize>,
+        /// Initial CMA-ES step size (normalised units).
+        #[arg(long, default_value_t = 0.5)]
+        sigma: f64,
+        /// Weight of the velocity error in the score, s/m.
+        #[arg(long, default_value_t = 5.0)]
+        velocity_weight: f64,
+        /// Weight of the relative step-frequency error in the score.
+        #[arg(long, default_value_t = 1.0)]
+        step_weight: f64,
+        /// CMA-ES seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Threads (0: one per core).
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+        /// Write the best parameters (only those) as a partial config.toml here.
+        #[arg(long, default_value = "out/sim/tuned.toml")]
+        out: PathBuf,
+        /// Write the whole result (settings, baseline, best, history) as JSON here.
+        #[arg(long)]
+        json: Option<PathBuf>,
+        /// A partial config.toml applied on top of the robot's before tuning.
+        #[arg(long)]
+        overrides: Option<PathBuf>,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
     },
 }
 
@@ -88,6 +202,32 @@ fn write(path: &PathBuf, text: &str) -> Result<(), SimError> {
     })
 }
 
+fn encode<T: serde::Serialize>(value: &T) -> Result<String, SimError> {
+    serde_json::to_string(value)
+        .map_err(|e| SimError::Scenario(format!("cannot encode the result: {e}")))
+}
+
+fn load_robot(
+    dir: &std::path::Path,
+    overrides: Option<&std::path::Path>,
+) -> Result<Robot, SimError> {
+    let robot = Robot::load(dir)?;
+    match overrides {
+        Some(path) => apply_overrides(&robot, path),
+        None => Ok(robot),
+    }
+}
+
+/// The `walk` JSON: the summary, and the per-segment results of a schedule.
+#[derive(serde::Serialize)]
+struct WalkOutput<'a> {
+    #[serde(flatten)]
+    summary: &'a capture_step_sim::WalkSummary,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    segments: Option<Vec<SegmentResult>>,
+    footstep_error: FootstepError,
+}
+
 fn run(cli: Cli) -> Result<(), SimError> {
     match cli.command {
         Cmd::Walk {
@@ -100,17 +240,55 @@ fn run(cli: Cli) -> Result<(), SimError> {
             open_loop,
             stand,
             video,
+            schedule,
+            schedule_file,
+            settle,
+            plot,
+            overrides,
         } => {
-            let robot = Robot::load(&robot)?;
+            let robot = load_robot(&robot, overrides.as_deref())?;
+            let schedule = match (&schedule, &schedule_file) {
+                (Some(text), _) => Some(Schedule::parse(text)?),
+                (None, Some(path)) => Some(Schedule::load(path)?),
+                (None, None) => None,
+            };
+            if !(settle.is_finite() && settle >= 0.0) {
+                return Err(SimError::Scenario(format!(
+                    "--settle must be a non-negative number of seconds, not {settle}"
+                )));
+            }
             let mut scenario = if stand {
                 Scenario::stand(duration)
+            } else if let Some(s) = &schedule {
+                let mut sc = Scenario::walk(s.first_command(), duration);
+                sc.stand_time = s.first_start().min(duration);
+                sc
             } else {
                 Scenario::walk(command, duration)
             };
             scenario.closed_loop = !open_loop;
-            let result = run_with_video(&robot, &scenario, seed, video.as_deref())?;
-            let line = serde_json::to_string(&result.summary)
-                .map_err(|e| SimError::Scenario(format!("cannot encode the summary: {e}")))?;
+            let run_schedule_of = schedule.clone().or_else(|| {
+                scenario
+                    .walk
+                    .then(|| Schedule::single(scenario.stand_time, scenario.command))
+            });
+            let result = run_with_video(
+                &robot,
+                &scenario,
+                run_schedule_of.as_ref(),
+                seed,
+                video.as_deref(),
+            )?;
+            let segments = schedule
+                .as_ref()
+                .map(|s| segment_results(s, &result.log, settle, result.summary.fell_at_s));
+            let steps = footsteps(&result.log, &robot.config.footstep.shape());
+            let output = WalkOutput {
+                summary: &result.summary,
+                segments,
+                footstep_error: footstep_error(&steps),
+            };
+            let line = encode(&output)?;
             if let Some(path) = &csv {
                 if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
                     std::fs::create_dir_all(dir).map_err(|source| SimError::Io {
@@ -121,11 +299,181 @@ fn run(cli: Cli) -> Result<(), SimError> {
                 write_csv(path, &result.log)?;
                 eprintln!("wrote {}", path.display());
             }
+            if let Some(dir) = &plot {
+                let what = match (&schedule, stand) {
+                    (_, true) => "standing".to_string(),
+                    (Some(_), _) => "schedule".to_string(),
+                    (None, _) => format!(
+                        "command ({}, {}, {})",
+                        scenario.command[0], scenario.command[1], scenario.command[2]
+                    ),
+                };
+                let title = format!(
+                    "{}, {}, {}, seed {}",
+                    robot.name,
+                    what,
+                    if open_loop {
+                        "open loop"
+                    } else {
+                        "closed loop"
+                    },
+                    seed
+                );
+                for path in write_walk_plots(
+                    dir,
+                    &result.log,
+                    &title,
+                    robot.config.footstep.pendulum_constant,
+                )? {
+                    eprintln!("wrote {}", path.display());
+                }
+            }
             if let Some(path) = &json {
                 write(path, &format!("{line}\n"))?;
                 eprintln!("wrote {}", path.display());
             }
             println!("{line}");
+            Ok(())
+        }
+        Cmd::Survey {
+            robot,
+            commands,
+            seeds,
+            duration,
+            open_loop,
+            threads,
+            json,
+            overrides,
+            quiet,
+        } => {
+            let robot = load_robot(&robot, overrides.as_deref())?;
+            let commands = parse_commands(&commands).map_err(SimError::Scenario)?;
+            let seeds = parse_seeds(&seeds).map_err(SimError::Scenario)?;
+            let pool = thread_pool(threads)?;
+            let wall = std::time::Instant::now();
+            let result = survey(
+                &robot, &commands, &seeds, duration, !open_loop, &pool, !quiet,
+            )?;
+            let wall = wall.elapsed().as_secs_f64();
+            print!("{}", table(&result));
+            let simulated: f64 = result
+                .runs
+                .iter()
+                .map(|r| r.fell_at_s.unwrap_or(duration))
+                .sum();
+            println!(
+                "\n{} runs, {:.0} s simulated in {:.1} s wall on {} threads",
+                result.runs.len(),
+                simulated,
+                wall,
+                pool.current_num_threads()
+            );
+            if let Some(path) = &json {
+                write(path, &format!("{}\n", encode(&result)?))?;
+                eprintln!("wrote {}", path.display());
+            }
+            Ok(())
+        }
+        Cmd::Tune {
+            robot,
+            params,
+            commands,
+            seeds,
+            duration,
+            closed_loop,
+            generations,
+            population,
+            sigma,
+            velocity_weight,
+            step_weight,
+            seed,
+            threads,
+            out,
+            json,
+            overrides,
+            quiet,
+        } => {
+            let robot = load_robot(&robot, overrides.as_deref())?;
+            let params = if params.is_empty() {
+                DEFAULT_PARAMETERS
+                    .iter()
+                    .map(|s| (*s).to_string())
+                    .collect()
+            } else {
+                params
+            };
+            let parameters =
+                parse_parameters(&robot.config, &params).map_err(SimError::Scenario)?;
+            if !(sigma.is_finite() && sigma > 0.0) {
+                return Err(SimError::Scenario(format!(
+                    "--sigma must be positive, not {sigma}"
+                )));
+            }
+            for (flag, w) in [
+                ("--velocity-weight", velocity_weight),
+                ("--step-weight", step_weight),
+            ] {
+                if !(w.is_finite() && w >= 0.0) {
+                    return Err(SimError::Scenario(format!(
+                        "{flag} must be non-negative, not {w}"
+                    )));
+                }
+            }
+            if generations == 0 {
+                return Err(SimError::Scenario(
+                    "--generations must be at least 1".into(),
+                ));
+            }
+            if population.is_some_and(|p| p < 2) {
+                return Err(SimError::Scenario("--population must be at least 2".into()));
+            }
+            let settings = TuneSettings {
+                parameters,
+                commands: parse_commands(&commands).map_err(SimError::Scenario)?,
+                seeds: parse_seeds(&seeds).map_err(SimError::Scenario)?,
+                duration,
+                closed_loop,
+                generations,
+                population,
+                sigma,
+                velocity_weight,
+                step_weight,
+                seed,
+            };
+            let pool = thread_pool(threads)?;
+            let result = tune(&robot, &settings, &pool, !quiet)?;
+            // Quoted for a POSIX shell where needed (`--commands '0,0,0;0.3,0,0'`).
+            let args: Vec<String> = std::env::args()
+                .skip(1)
+                .map(|a| {
+                    if a.chars().any(|c| " ;|&()<>*?$'\"\\".contains(c)) {
+                        format!("'{}'", a.replace('\'', "'\\''"))
+                    } else {
+                        a
+                    }
+                })
+                .collect();
+            let command_line = format!("capture-step-sim {}", args.join(" "));
+            write(&out, &best_config_toml(&result, &command_line))?;
+            eprintln!("wrote {}", out.display());
+            let line = encode(&result)?;
+            if let Some(path) = &json {
+                write(path, &format!("{line}\n"))?;
+                eprintln!("wrote {}", path.display());
+            }
+            println!(
+                "best score {:.4} ({} of {} runs survived) vs the robot's own {:.4} ({} of {}); {} rollouts",
+                result.best.score,
+                result.best.survived,
+                result.best.runs,
+                result.baseline.score,
+                result.baseline.survived,
+                result.baseline.runs,
+                result.evaluations * (result.best.runs as u64)
+            );
+            for (p, v) in result.settings.parameters.iter().zip(&result.best.values) {
+                println!("  {} = {} (was {})", p.name, *v as f32, p.start as f32);
+            }
             Ok(())
         }
     }
@@ -135,11 +483,12 @@ fn run(cli: Cli) -> Result<(), SimError> {
 fn run_with_video(
     robot: &Robot,
     scenario: &Scenario,
+    schedule: Option<&Schedule>,
     seed: u64,
     video: Option<&std::path::Path>,
 ) -> Result<capture_step_sim::WalkResult, SimError> {
     let Some(path) = video else {
-        return run_robot(robot, scenario, seed, |_, _| Ok(()));
+        return run_schedule(robot, scenario, schedule, seed, |_, _| Ok(()));
     };
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|source| SimError::Io {
@@ -148,7 +497,9 @@ fn run_with_video(
         })?;
     }
     let mut writer = capture_step_sim::video::VideoWriter::new(&robot.model, path, 25)?;
-    let result = run_robot(robot, scenario, seed, |data, time| writer.frame(data, time))?;
+    let result = run_schedule(robot, scenario, schedule, seed, |data, time| {
+        writer.frame(data, time)
+    })?;
     let frames = writer.finish()?;
     eprintln!("wrote {} ({frames} frames)", path.display());
     Ok(result)
@@ -158,6 +509,7 @@ fn run_with_video(
 fn run_with_video(
     robot: &Robot,
     scenario: &Scenario,
+    schedule: Option<&Schedule>,
     seed: u64,
     video: Option<&std::path::Path>,
 ) -> Result<capture_step_sim::WalkResult, SimError> {
@@ -166,7 +518,7 @@ fn run_with_video(
             "--video needs a build with `--features video` (and ffmpeg)".into(),
         ));
     }
-    run_robot(robot, scenario, seed, |_, _| Ok(()))
+    run_schedule(robot, scenario, schedule, seed, |_, _| Ok(()))
 }
 
 fn main() -> ExitCode {

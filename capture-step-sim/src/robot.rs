@@ -100,8 +100,8 @@ impl MappedJoint {
 }
 
 /// A loaded robot: the model, the joint map, the sensor parameters and the controller's
-/// validated configuration.
-#[derive(Debug)]
+/// validated configuration. Cloning shares the model (an `Arc`).
+#[derive(Clone, Debug)]
 pub struct Robot {
     /// The robot's name (its folder's name).
     pub name: String,
@@ -420,7 +420,7 @@ pub fn config_error(path: &Path, e: &capture_step_core::ConfigError) -> SimError
     }
 }
 
-fn merge(
+pub(crate) fn merge(
     base: &mut toml::Table,
     user: toml::Table,
     prefix: &str,

@@ -5,6 +5,7 @@
 use crate::error::SimError;
 use crate::log::LogRow;
 use crate::robot::{Robot, config_error};
+use crate::schedule::{Request, Schedule};
 use crate::sensors::{SensorModel, Snapshot};
 use capture_step_core::estimation::attitude::STANDARD_GRAVITY;
 use capture_step_core::estimation::support::SupportDetector;
@@ -159,6 +160,22 @@ pub fn run_robot(
     robot: &Robot,
     scenario: &Scenario,
     seed: u64,
+    on_tick: impl FnMut(&mut MjData<Arc<MjModel>>, f64) -> Result<(), SimError>,
+) -> Result<WalkResult, SimError> {
+    let schedule = scenario
+        .walk
+        .then(|| Schedule::single(scenario.stand_time, scenario.command));
+    run_schedule(robot, scenario, schedule.as_ref(), seed, on_tick)
+}
+
+/// Like [`run_robot`], but the walking requests come from `schedule` (`None`: stand
+/// throughout) instead of `scenario.command` and `scenario.walk`; the scenario still
+/// gives the duration, the loop mode and the summary's averaging window.
+pub fn run_schedule(
+    robot: &Robot,
+    scenario: &Scenario,
+    schedule: Option<&Schedule>,
+    seed: u64,
     mut on_tick: impl FnMut(&mut MjData<Arc<MjModel>>, f64) -> Result<(), SimError>,
 ) -> Result<WalkResult, SimError> {
     scenario.validate()?;
@@ -201,7 +218,6 @@ pub fn run_robot(
     let mut history: VecDeque<Snapshot> = VecDeque::with_capacity(observation_steps as usize + 2);
     let mut pending: VecDeque<(u64, JointArray<f32>)> = VecDeque::new();
     let total_steps = libm::ceil(scenario.duration / timestep) as u64;
-    let walk_step = libm::round(scenario.stand_time / timestep) as u64;
     let average_from = scenario.stand_time + scenario.startup_time;
 
     let mut log = Vec::with_capacity((total_steps / steps_per_tick) as usize + 1);
@@ -217,13 +233,16 @@ pub fn run_robot(
         }
         if step % steps_per_tick == 0 {
             let time = data.ffi().time;
-            if scenario.walk && step >= walk_step {
-                controller.set_walking(true);
-                controller.set_command(Command::new(
-                    scenario.command[0],
-                    scenario.command[1],
-                    scenario.command[2],
-                ));
+            match schedule.and_then(|s| s.request_at_step(step, timestep)) {
+                Some(Request::Walk(c)) => {
+                    controller.set_walking(true);
+                    controller.set_command(Command::new(c[0], c[1], c[2]));
+                }
+                Some(Request::Stop) => {
+                    controller.set_walking(false);
+                    controller.set_command(Command::default());
+                }
+                None => {}
             }
             let observed = history
                 .front()

@@ -1,5 +1,6 @@
 //! Malformed robot folders give a clear error naming the file (and the field), never a
 //! panic.
+#![cfg(feature = "mujoco")]
 
 mod common;
 

@@ -1,4 +1,5 @@
 //! The shipped model loads, maps all 20 generic joints and adds up.
+#![cfg(feature = "mujoco")]
 
 mod common;
 

@@ -1,4 +1,5 @@
 //! The robot stands, and a seed fixes a run bit for bit.
+#![cfg(feature = "mujoco")]
 
 mod common;
 

@@ -601,7 +601,7 @@ impl Experiment {
                 .into_iter()
                 .map(|h| {
                     h.join()
-                        .unwrap_or_else(|_| panic!("experiment thread panicked"))
+                        .unwrap_or_else(|payload| std::panic::resume_unwind(payload))
                 })
                 .collect()
         });

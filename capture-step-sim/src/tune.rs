@@ -1,0 +1,454 @@
+//! `tune`: search gait (CPG) parameters with CMA-ES (`cmaes` crate) against falls and
+//! velocity error, over a few seeds and commands, reproducibly from a seed.
+//!
+//! The parameters are any numeric fields of the controller [`Config`], named by their
+//! TOML path (`motion.halt_pose.foot_pitch`); the default set is
+//! [`DEFAULT_PARAMETERS`], the motion generator's halt pose and swing shape. CMA-ES
+//! works in normalised coordinates: parameter i is `start_i + z_i·scale_i`, with the
+//! robot's configured value as `start_i` and `scale_i = max(0.2·|start_i|, 0.01)` unless
+//! given (`name:scale`). A candidate the core's validation rejects scores
+//! [`INVALID_SCORE`].
+//!
+//! **Score** (lower is better), the mean over the seeds × commands of
+//! `(1 − t_survived / D) + w_v·‖v − v_ref‖ + w_f·|f − f_ref| / f_ref`: the fraction of
+//! the run lost to a fall; `w_v` (default 5 s/m) times the planar distance (m/s)
+//! between the achieved ground-truth velocity and the reference gait's
+//! ([`crate::survey::reference_velocity`]); `w_f` (default 1) times the relative error
+//! of the ground-truth step frequency against the reference's (2 steps per nominal
+//! cycle) — without it a gait that shuffles without lifting its feet "survives"
+//! (found by the first tuning run). Turning is not in the score (the reference has no
+//! yaw speed model).
+//!
+//! Reproducibility: CMA-ES samples serially from `cmaes`' seeded generator; the
+//! rollouts of a generation run in parallel (rayon) and each depends only on its
+//! candidate and seed, so a seed gives the same result on any number of threads.
+
+use crate::error::SimError;
+use crate::robot::Robot;
+use crate::sim::Scenario;
+use crate::survey::{progress_bar, reference_step_frequency, reference_velocity, rollout};
+use capture_step_core::{Config, Controller};
+use cmaes::{CMAESOptions, DVector};
+use serde::Serialize;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// The default parameter set: the halt pose the gait swings about and the swing's
+/// shape (all in `[motion]`).
+pub const DEFAULT_PARAMETERS: [&str; 6] = [
+    "motion.halt_pose.foot_pitch",
+    "motion.halt_pose.leg_pitch",
+    "motion.halt_pose.leg_roll_outward",
+    "motion.swing_lift_height",
+    "motion.sagittal_swing_gain",
+    "motion.lateral_pushout_gain",
+];
+
+/// The score of a candidate the core's validation rejects.
+pub const INVALID_SCORE: f64 = 10.0;
+
+/// One tuned parameter.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Parameter {
+    /// TOML path in the controller configuration.
+    pub name: String,
+    /// Its value in the robot's configuration.
+    pub start: f64,
+    /// One unit of the normalised search coordinate.
+    pub scale: f64,
+}
+
+/// What to tune and how.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TuneSettings {
+    /// The parameters.
+    pub parameters: Vec<Parameter>,
+    /// Commands to score on.
+    pub commands: Vec<[f32; 3]>,
+    /// Seeds to score on.
+    pub seeds: Vec<u64>,
+    /// Simulated time per rollout, s.
+    pub duration: f64,
+    /// Capture steps on (`false`: the open-loop gait, the paper's first stage).
+    pub closed_loop: bool,
+    /// CMA-ES generations.
+    pub generations: usize,
+    /// CMA-ES population (`None`: its default, 4 + ⌊3 ln n⌋).
+    pub population: Option<usize>,
+    /// Initial step size in normalised coordinates.
+    pub sigma: f64,
+    /// Weight of the velocity error, s/m.
+    pub velocity_weight: f64,
+    /// Weight of the relative step-frequency error.
+    pub step_weight: f64,
+    /// CMA-ES seed.
+    pub seed: u64,
+}
+
+/// A scored candidate.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Candidate {
+    /// Parameter values, in the order of [`TuneSettings::parameters`].
+    pub values: Vec<f64>,
+    /// Its score.
+    pub score: f64,
+    /// Runs (of seeds × commands) that did not fall.
+    pub survived: usize,
+    /// Runs.
+    pub runs: usize,
+}
+
+/// One generation's best.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Generation {
+    /// Generation number, from 1.
+    pub generation: usize,
+    /// The best score so far.
+    pub best_score: f64,
+}
+
+/// The outcome.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TuneResult {
+    /// The robot's name.
+    pub robot: String,
+    /// The settings.
+    pub settings: TuneSettings,
+    /// The robot's configured values, scored the same way.
+    pub baseline: Candidate,
+    /// The best candidate found (the baseline if nothing beat it).
+    pub best: Candidate,
+    /// Best score per generation.
+    pub history: Vec<Generation>,
+    /// Rollouts run.
+    pub evaluations: u64,
+    /// Why CMA-ES stopped.
+    pub termination: Vec<String>,
+}
+
+/// A TOML path's numeric value in `config`, if there is one.
+pub fn get_parameter(config: &Config, name: &str) -> Option<f64> {
+    let table = toml::Table::try_from(config).ok()?;
+    let mut value = toml::Value::Table(table);
+    for key in name.split('.') {
+        value = value.as_table()?.get(key)?.clone();
+    }
+    value
+        .as_float()
+        .or_else(|| value.as_integer().map(|i| i as f64))
+}
+
+/// `config` with the TOML paths `names` set to `values`, validated by the core.
+/// Errors name the parameter.
+pub fn with_parameters(
+    config: &Config,
+    names: &[String],
+    values: &[f64],
+) -> Result<Config, String> {
+    let mut table = toml::Table::try_from(config).map_err(|e| e.to_string())?;
+    for (name, v) in names.iter().zip(values) {
+        let mut slot = &mut table;
+        let keys: Vec<&str> = name.split('.').collect();
+        let Some((last, path)) = keys.split_last() else {
+            return Err(format!("`{name}`: empty parameter name"));
+        };
+        for key in path {
+            slot = slot
+                .get_mut(*key)
+                .and_then(toml::Value::as_table_mut)
+                .ok_or_else(|| {
+                    format!("`{name}`: no table `{key}` in the controller configuration")
+                })?;
+        }
+        match slot.get_mut(*last) {
+            Some(toml::Value::Float(f)) => *f = *v,
+            Some(_) => return Err(format!("`{name}`: not a numeric parameter")),
+            None => {
+                return Err(format!(
+                    "`{name}`: no such parameter in the controller configuration"
+                ));
+            }
+        }
+    }
+    let new: Config = toml::Value::Table(table)
+        .try_into()
+        .map_err(|e: toml::de::Error| e.to_string())?;
+    Controller::new(&new).map_err(|e| format!("`{}` = {}: {}", e.parameter, e.value, e.reason))?;
+    Ok(new)
+}
+
+/// Parses `name[:scale]` entries against `config` (the start is the configured value).
+pub fn parse_parameters(config: &Config, entries: &[String]) -> Result<Vec<Parameter>, String> {
+    let mut out: Vec<Parameter> = Vec::new();
+    for e in entries {
+        let (name, scale) = match e.split_once(':') {
+            Some((n, s)) => {
+                let s: f64 = s
+                    .trim()
+                    .parse()
+                    .map_err(|err| format!("--param `{e}`: scale `{s}` is not a number: {err}"))?;
+                if !(s.is_finite() && s > 0.0) {
+                    return Err(format!("--param `{e}`: the scale must be positive"));
+                }
+                (n.trim(), Some(s))
+            }
+            None => (e.trim(), None),
+        };
+        let start = get_parameter(config, name).ok_or_else(|| {
+            format!("--param `{name}`: not a numeric parameter of capture_step_core::Config")
+        })?;
+        if out.iter().any(|p| p.name == name) {
+            return Err(format!("--param `{name}`: given twice"));
+        }
+        out.push(Parameter {
+            name: name.to_string(),
+            start,
+            scale: scale.unwrap_or((0.2 * start.abs()).max(0.01)),
+        });
+    }
+    if out.is_empty() {
+        return Err("--param: no parameter to tune".into());
+    }
+    Ok(out)
+}
+
+/// `robot` with the partial controller configuration in `path` (a file `tune` wrote,
+/// or any `config.toml` fragment) applied on top of its own, then validated. Errors
+/// name the file and the field.
+pub fn apply_overrides(robot: &Robot, path: &std::path::Path) -> Result<Robot, SimError> {
+    let toml_error = |e: &dyn std::fmt::Display| SimError::Toml {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    };
+    let text = std::fs::read_to_string(path).map_err(|source| SimError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let user: toml::Table = text.parse().map_err(|e| toml_error(&e))?;
+    let mut merged = toml::Table::try_from(robot.config).map_err(|e| toml_error(&e))?;
+    crate::robot::merge(&mut merged, user, "", path)?;
+    let config: Config = toml::Value::Table(merged)
+        .try_into()
+        .map_err(|e: toml::de::Error| toml_error(&e))?;
+    Controller::new(&config).map_err(|e| crate::robot::config_error(path, &e))?;
+    let mut out = robot.clone();
+    out.config = config;
+    Ok(out)
+}
+
+/// Scores parameter values on every seed × command (serially: the candidates of a
+/// generation run in parallel).
+pub fn score(robot: &Robot, settings: &TuneSettings, values: &[f64]) -> Candidate {
+    let names: Vec<String> = settings.parameters.iter().map(|p| p.name.clone()).collect();
+    let runs = settings.seeds.len() * settings.commands.len();
+    let invalid = Candidate {
+        values: values.to_vec(),
+        score: INVALID_SCORE,
+        survived: 0,
+        runs,
+    };
+    let Ok(config) = with_parameters(&robot.config, &names, values) else {
+        return invalid;
+    };
+    let mut candidate = robot.clone();
+    candidate.config = config;
+    let (mut total, mut survived) = (0.0, 0);
+    for command in &settings.commands {
+        let reference = reference_velocity(&candidate.config, *command);
+        let f_ref = reference_step_frequency(&candidate.config, *command);
+        for seed in &settings.seeds {
+            let mut scenario = Scenario::walk(*command, settings.duration);
+            scenario.closed_loop = settings.closed_loop;
+            let Ok(r) = rollout(&candidate, &scenario, *seed) else {
+                return invalid;
+            };
+            let alive = r.fell_at_s.unwrap_or(settings.duration);
+            let (ex, ey) = (r.achieved.vx - reference[0], r.achieved.vy - reference[1]);
+            let step_error = if f_ref > 0.0 {
+                (r.step_frequency_hz - f_ref).abs() / f_ref
+            } else {
+                0.0
+            };
+            total += (1.0 - alive / settings.duration).max(0.0)
+                + settings.velocity_weight * libm::sqrt(ex * ex + ey * ey)
+                + settings.step_weight * step_error;
+            survived += usize::from(!r.fell);
+        }
+    }
+    let score = total / runs.max(1) as f64;
+    Candidate {
+        values: values.to_vec(),
+        score: if score.is_finite() {
+            score
+        } else {
+            INVALID_SCORE
+        },
+        survived,
+        runs,
+    }
+}
+
+/// Runs CMA-ES on `pool`.
+pub fn tune(
+    robot: &Robot,
+    settings: &TuneSettings,
+    pool: &rayon::ThreadPool,
+    show_progress: bool,
+) -> Result<TuneResult, SimError> {
+    let walk = Scenario::walk([0.0; 3], settings.duration);
+    if !(settings.duration.is_finite()
+        && settings.duration >= walk.stand_time + walk.startup_time + 1.0
+        && settings.duration <= 3600.0)
+    {
+        return Err(SimError::Scenario(format!(
+            "tune: the rollout duration must lie within [{}, 3600] s (the velocity is averaged from {} s on), not {}",
+            walk.stand_time + walk.startup_time + 1.0,
+            walk.stand_time + walk.startup_time,
+            settings.duration
+        )));
+    }
+    if settings.seeds.is_empty() || settings.commands.is_empty() || settings.parameters.is_empty() {
+        return Err(SimError::Scenario(
+            "tune: needs at least one seed, one command and one parameter".into(),
+        ));
+    }
+    let n = settings.parameters.len();
+    let starts: Vec<f64> = settings.parameters.iter().map(|p| p.start).collect();
+    let to_values = |z: &DVector<f64>| -> Vec<f64> {
+        settings
+            .parameters
+            .iter()
+            .zip(z.iter())
+            .map(|(p, zi)| p.start + zi * p.scale)
+            .collect()
+    };
+    let evaluations = AtomicU64::new(0);
+    let population = settings
+        .population
+        .unwrap_or(4 + (3.0 * libm::log(n as f64)) as usize);
+    let bar = progress_bar(
+        (settings.generations * population + 1) as u64,
+        show_progress,
+        "tune (candidates)",
+    );
+    let baseline = pool.install(|| score(robot, settings, &starts));
+    bar.inc(1);
+    let objective = |z: &DVector<f64>| -> f64 {
+        let c = score(robot, settings, &to_values(z));
+        evaluations.fetch_add(1, Ordering::Relaxed);
+        bar.inc(1);
+        c.score
+    };
+    let mut options = CMAESOptions::new(vec![0.0; n], settings.sigma)
+        .seed(settings.seed)
+        .parallel_update(false)
+        .max_generations(settings.generations);
+    if let Some(p) = settings.population {
+        options = options.population_size(p);
+    }
+    let mut cmaes = options
+        .build(objective)
+        .map_err(|e| SimError::Scenario(format!("CMA-ES options: {e:?}")))?;
+    let mut history = Vec::new();
+    let mut best_score = baseline.score;
+    let termination = pool.install(|| {
+        loop {
+            let done = cmaes.next_parallel();
+            if let Some(b) = cmaes.overall_best_individual() {
+                best_score = best_score.min(b.value);
+            }
+            history.push(Generation {
+                generation: cmaes.generation(),
+                best_score,
+            });
+            if let Some(data) = done {
+                break data;
+            }
+        }
+    });
+    bar.finish_and_clear();
+    let best = match termination.overall_best {
+        Some(b) if b.value < baseline.score => {
+            // Re-score for the survival count (deterministic: the same value).
+            pool.install(|| score(robot, settings, &to_values(&b.point)))
+        }
+        _ => baseline.clone(),
+    };
+    Ok(TuneResult {
+        robot: robot.name.clone(),
+        settings: settings.clone(),
+        baseline,
+        best,
+        history,
+        evaluations: evaluations.load(Ordering::Relaxed) + 1,
+        termination: termination
+            .reasons
+            .iter()
+            .map(|r| format!("{r:?}"))
+            .collect(),
+    })
+}
+
+/// The best candidate as a partial `config.toml`: only the parameters it changes
+/// (at `f32` precision, what the controller keeps), headed by comments naming `tune`,
+/// the command line, the score and the previous values.
+pub fn best_config_toml(result: &TuneResult, command_line: &str) -> String {
+    // Grouped by table (`motion.halt_pose`), in the order the parameters were given.
+    let mut tables: Vec<(String, Vec<String>)> = Vec::new();
+    let mut changed = 0;
+    for (p, v) in result.settings.parameters.iter().zip(&result.best.values) {
+        if *v as f32 == p.start as f32 {
+            continue;
+        }
+        changed += 1;
+        let (table, key) = p.name.rsplit_once('.').unwrap_or(("", p.name.as_str()));
+        // f32 precision is what the controller keeps; `{:?}` keeps the decimal point.
+        let line = format!("{key} = {:?}", *v as f32);
+        match tables.iter_mut().find(|(t, _)| t == table) {
+            Some((_, lines)) => lines.push(line),
+            None => tables.push((table.to_string(), vec![line])),
+        }
+    }
+    // Top-level keys must come before the first table header.
+    tables.sort_by_key(|(t, _)| !t.is_empty());
+    let mut body = String::new();
+    for (table, lines) in &tables {
+        if !table.is_empty() {
+            body.push_str(&format!("[{table}]\n"));
+        }
+        for l in lines {
+            body.push_str(l);
+            body.push('\n');
+        }
+        body.push('\n');
+    }
+    let mut head = format!(
+        "# Tuned by `capture-step-sim tune` (CMA-ES, seed {}), robot `{}`.\n# Command: {}\n# Score (lower is better; mean over seeds {:?} x commands {:?}, {} s each, {}): best {:.4} ({} of {} runs survived), the robot's own values {:.4} ({} of {}).\n# Only the tuned parameters; apply on top of the robot's config.toml (`walk --overrides FILE`), or copy them into it.\n# Previous values:",
+        result.settings.seed,
+        result.robot,
+        command_line,
+        result.settings.seeds,
+        result.settings.commands,
+        result.settings.duration,
+        if result.settings.closed_loop {
+            "closed loop"
+        } else {
+            "open loop"
+        },
+        result.best.score,
+        result.best.survived,
+        result.best.runs,
+        result.baseline.score,
+        result.baseline.survived,
+        result.baseline.runs,
+    );
+    for p in &result.settings.parameters {
+        head.push_str(&format!(" {} = {};", p.name, p.start as f32));
+    }
+    head.push('\n');
+    if changed == 0 {
+        head.push_str(
+            "# No candidate scored better than the robot's own values: nothing to change.\n",
+        );
+    }
+    format!("{head}\n{body}")
+}

@@ -1,0 +1,87 @@
+#!/usr/bin/env bash
+# The sim main job (issue 8, item 9): the MuJoCo robot starts, walks forward, sideways,
+# turns and stops (one command schedule), then a survey of the issue's command set,
+# closed loop and open loop. Everything lands in out/sim/:
+#   mixed.json      the mixed sequence's summary with per-segment achieved velocities
+#   mixed.csv       its per-tick log (telemetry + ground truth)
+#   plots/          top_view.svg, time_traces.svg, com_lateral.svg (Fig. 5-style)
+#   mixed.mp4       a video of it (only with ffmpeg on PATH; SIM_VIDEO=0 skips it)
+#   survey-closed.json, survey-open.json, summary.md   every run and the summary tables
+# Prints where, and as its last line a one-line JSON summary.
+# Environment: ROBOT (folder), SEED (of the mixed sequence, default 3), SEEDS (of the
+# survey, default 1..4), SURVEY_DURATION (s, default 60), SIM_VIDEO (1/0).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh
+
+ROBOT="${ROBOT:-capture-step-sim/robots/nimbro-op2-class}"
+SEED="${SEED:-3}"
+SEEDS="${SEEDS:-1..4}"
+SURVEY_DURATION="${SURVEY_DURATION:-60}"
+OUT=out/sim
+# Start (stand 1 s, step in place), forward, sideways, turn, stop; 4 s standing after.
+SCHEDULE="1:0,0,0;5:0.3,0,0;12:0,0.3,0;19:0,0,0.3;26:stop"
+DURATION=30
+COMMANDS="0,0,0;0.5,0,0;-0.5,0,0;0,0.5,0;0,-0.5,0;0,0,0.5;0,0,-0.5"
+
+features=()
+video=()
+if [ "${SIM_VIDEO:-1}" = 1 ] && command -v ffmpeg >/dev/null 2>&1; then
+  features=(--features video)
+  video=(--video "$OUT/mixed.mp4")
+fi
+mkdir -p "$OUT"
+cargo build --release -p capture-step-sim "${features[@]}"
+sim() { cargo run --release -q -p capture-step-sim "${features[@]}" -- "$@"; }
+
+start=$(date +%s)
+echo "== mixed sequence: $SCHEDULE (seed $SEED, $DURATION s)" >&2
+sim walk --robot "$ROBOT" --schedule "$SCHEDULE" --duration "$DURATION" --seed "$SEED" \
+  --json "$OUT/mixed.json" --csv "$OUT/mixed.csv" --plot "$OUT/plots" "${video[@]}" >/dev/null
+echo "== survey: seeds $SEEDS x $COMMANDS, $SURVEY_DURATION s, closed loop" >&2
+sim survey --robot "$ROBOT" --commands "$COMMANDS" --seeds "$SEEDS" \
+  --duration "$SURVEY_DURATION" --json "$OUT/survey-closed.json" > "$OUT/summary-closed.md"
+echo "== survey: the same, open loop" >&2
+sim survey --robot "$ROBOT" --commands "$COMMANDS" --seeds "$SEEDS" \
+  --duration "$SURVEY_DURATION" --open-loop --json "$OUT/survey-open.json" > "$OUT/summary-open.md"
+{
+  echo "# Sim demo ($(date -u +%Y-%m-%dT%H:%MZ))"
+  echo
+  echo "Mixed sequence \`$SCHEDULE\`, seed $SEED: \`$OUT/mixed.json\`, plots in \`$OUT/plots/\`."
+  echo
+  echo "## Closed loop"
+  echo
+  cat "$OUT/summary-closed.md"
+  echo
+  echo "## Open loop"
+  echo
+  cat "$OUT/summary-open.md"
+} > "$OUT/summary.md"
+rm -f "$OUT/summary-closed.md" "$OUT/summary-open.md"
+cat "$OUT/summary.md"
+echo
+echo "wrote $OUT/: summary.md, mixed.json, mixed.csv, plots/*.svg, survey-*.json$([ ${#video[@]} -gt 0 ] && echo ', mixed.mp4')"
+python3 - "$OUT" "$(( $(date +%s) - start ))" <<'PY'
+import json, sys
+out, seconds = sys.argv[1], int(sys.argv[2])
+mixed = json.load(open(f"{out}/mixed.json"))
+def survey(name):
+    s = json.load(open(f"{out}/survey-{name}.json"))
+    return {" ".join(f"{c:g}" for c in r["command"]): f'{r["survived"]}/{r["runs"]}' for r in s["summary"]}
+print(json.dumps({
+    "out": out,
+    "mixed": {
+        "fell_at_s": mixed["fell_at_s"],
+        "segments": [
+            {"command": "stop" if s["stop"] else s["command"],
+             "reached": s["reached"], "fell": s["fell"],
+             "achieved": [round(s["vx"], 3), round(s["vy"], 3), round(s["vyaw"], 3)]}
+            for s in mixed.get("segments", [])
+        ],
+        "footstep_error_m": round(mixed["footstep_error"]["mean_m"], 3),
+    },
+    "survived_closed": survey("closed"),
+    "survived_open": survey("open"),
+    "wall_s_after_build": seconds,
+}, separators=(",", ":")))
+PY
