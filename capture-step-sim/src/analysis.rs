@@ -20,7 +20,7 @@
 use crate::log::LogRow;
 use capture_step_core::Mode;
 use capture_step_core::footstep::reference::ReferenceShape;
-use capture_step_core::footstep::{balance, lipm};
+use capture_step_core::footstep::{balance, lipm, reference};
 use capture_step_core::types::{Amplitude, Command};
 use serde::Serialize;
 
@@ -59,15 +59,11 @@ pub fn footsteps(log: &[LogRow], shape: &ReferenceShape) -> Vec<Footstep> {
         if a.support == b.support || a.mode != Mode::Walking || b.mode != Mode::Walking {
             continue;
         }
-        let achievable = lipm::predict(
-            shape.pendulum_constant,
-            &a.com_predicted,
-            &a.zmp,
-            a.step_time,
-        );
+        let achievable = lipm::predict(shape.constants(), &a.com_predicted, &a.zmp, a.step_time);
         let command: Command = a.command;
         let amplitude: Amplitude = a.amplitude;
-        let s = balance::footstep_from_amplitude(shape, &command, a.support, &amplitude);
+        let nominal = reference::reference_trajectory(shape, &command, a.support);
+        let s = balance::footstep_from_amplitude(shape, &command, &nominal, &amplitude);
         let commanded = [f64::from(achievable.x + s.x), f64::from(achievable.y + s.y)];
         let [fa, fb, psi_o] = first.truth.swing_foot;
         let psi = -psi_o;

@@ -337,7 +337,15 @@ fn com_lateral(path: &Path, log: &[LogRow], title: &str, c: f32) -> PlotResult {
     // nominal step time left r, evaluated now: predict(C, s, Z = 0, −r).
     let reference = |r: &LogRow| -> f64 {
         let t = &r.telemetry;
-        f64::from(lipm::predict(c, &t.nominal, &Zmp::default(), -t.nominal_step_time).y)
+        f64::from(
+            lipm::predict(
+                lipm::PendulumConstants::uniform(c),
+                &t.nominal,
+                &Zmp::default(),
+                -t.nominal_step_time,
+            )
+            .y,
+        )
     };
     let measured = |r: &LogRow| f64::from(r.telemetry.com_measured.y);
     let filtered = |r: &LogRow| f64::from(r.telemetry.com_filtered.y);

@@ -10,7 +10,6 @@ use crate::robot::Robot;
 use crate::sim::{Achieved, Scenario, run_robot};
 use capture_step_core::Config;
 use capture_step_core::footstep::reference;
-use capture_step_core::joints::Side;
 use capture_step_core::types::Command;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
@@ -85,9 +84,8 @@ pub struct Survey {
 pub fn reference_velocity(config: &Config, command: [f32; 3]) -> [f64; 2] {
     let shape = config.footstep.shape();
     let cmd = Command::new(command[0], command[1], command[2]);
-    let t_left = reference::nominal_step_duration(&shape, &cmd, Side::Left);
-    let t_right = reference::nominal_step_duration(&shape, &cmd, Side::Right);
-    let cycle = f64::from(t_left + t_right);
+    // Ť is the same on either foot (τ of the leading plus τ of the trailing side).
+    let cycle = 2.0 * f64::from(reference::nominal_step_duration(&shape, &cmd));
     if !(cycle.is_finite() && cycle > 0.0) {
         return [0.0; 2];
     }
@@ -106,10 +104,7 @@ pub fn reference_velocity(config: &Config, command: [f32; 3]) -> [f64; 2] {
 pub fn reference_step_frequency(config: &Config, command: [f32; 3]) -> f64 {
     let shape = config.footstep.shape();
     let cmd = Command::new(command[0], command[1], command[2]);
-    let cycle = f64::from(
-        reference::nominal_step_duration(&shape, &cmd, Side::Left)
-            + reference::nominal_step_duration(&shape, &cmd, Side::Right),
-    );
+    let cycle = 2.0 * f64::from(reference::nominal_step_duration(&shape, &cmd));
     if cycle.is_finite() && cycle > 0.0 {
         2.0 / cycle
     } else {

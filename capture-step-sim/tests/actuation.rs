@@ -2,6 +2,7 @@
 //! with the reference robot's halt pose (feet flat, no lean) the compliant MX-106
 //! servos sag and the robot falls backwards; with the compensation it stands, and its
 //! joints reach the commanded angles far more closely.
+#![cfg(feature = "mujoco")]
 
 mod common;
 
