@@ -1,5 +1,5 @@
-//! Per-axis pendulum constants (`footstep.sagittal_pendulum_constant`): unset is the
-//! paper's one C, bit for bit; set, it changes the sagittal axis only, as the closed
+//! Per-axis pendulum constants (`footstep.sagittal_pendulum_constant`): 0 (unset) is
+//! the paper's one C, bit for bit; set, it changes the sagittal axis only, as the closed
 //! forms say; out of range it is rejected by name.
 
 use capture_step_core::footstep::reference::reference_trajectory;
@@ -41,14 +41,14 @@ fn walk(config: &Config, command: Command, ticks: usize) -> Vec<(Vec<u32>, Vec<u
 #[test]
 fn unset_is_the_single_constant_bit_for_bit() {
     let unset = Config::default();
-    assert_eq!(unset.footstep.sagittal_pendulum_constant, None);
+    assert_eq!(unset.footstep.sagittal_pendulum_constant, 0.0);
     let mut same = unset;
-    same.footstep.sagittal_pendulum_constant = Some(unset.footstep.pendulum_constant);
+    same.footstep.sagittal_pendulum_constant = unset.footstep.pendulum_constant;
     let command = Command::new(0.4, 0.2, 0.1);
     assert_eq!(walk(&unset, command, 600), walk(&same, command, 600));
     // …and a different C_x changes the walk.
     let mut other = unset;
-    other.footstep.sagittal_pendulum_constant = Some(3.0);
+    other.footstep.sagittal_pendulum_constant = 3.0;
     assert_ne!(walk(&unset, command, 600), walk(&other, command, 600));
 }
 
@@ -60,7 +60,7 @@ fn the_reference_uses_each_axis_constant() {
     let command = Command::new(0.5, 0.0, 0.0);
     let single = reference_trajectory(&config.shape(), &command, Side::Left);
     let cx = 3.7_f64;
-    config.sagittal_pendulum_constant = Some(cx as f32);
+    config.sagittal_pendulum_constant = cx as f32;
     let split = reference_trajectory(&config.shape(), &command, Side::Left);
     assert_eq!(split.exchange_state.y, single.exchange_state.y);
     assert_eq!(split.exchange_state.vy, single.exchange_state.vy);
@@ -77,9 +77,9 @@ fn the_reference_uses_each_axis_constant() {
 
 #[test]
 fn out_of_range_values_are_rejected_by_name() {
-    for bad in [0.0, 0.4, 25.0, f32::NAN, f32::INFINITY, 1.0e-40] {
+    for bad in [-1.0, 0.4, 25.0, f32::NAN, f32::INFINITY, 1.0e-40] {
         let mut config = Config::default();
-        config.footstep.sagittal_pendulum_constant = Some(bad);
+        config.footstep.sagittal_pendulum_constant = bad;
         let e = Controller::new(&config).expect_err("rejected");
         assert_eq!(
             e.parameter, "footstep.sagittal_pendulum_constant",

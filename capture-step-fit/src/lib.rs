@@ -515,7 +515,7 @@ pub fn fit_logs(logs: &[Log], options: &FitOptions) -> Result<FitReport, FitErro
 
 /// The controller configuration with the fitted parameters: `base` with
 /// `footstep.pendulum_constant` = C for both axes (the paper's one pendulum;
-/// `footstep.sagittal_pendulum_constant` unset), `footstep.lateral_apex_distance` = α,
+/// `footstep.sagittal_pendulum_constant` = 0), `footstep.lateral_apex_distance` = α,
 /// `footstep.min_lateral_exchange` = δ, `footstep.max_lateral_exchange` = ω,
 /// `footstep.sagittal_exchange` = σ and, if `correct_com_offset`,
 /// `estimation.com_offset_x/y` reduced by the fitted offset b (so that the estimated
@@ -529,7 +529,7 @@ pub fn fitted_config(
     let mut config = *base;
     let f = &mut config.footstep;
     f.pendulum_constant = report.c.value as f32;
-    f.sagittal_pendulum_constant = None;
+    f.sagittal_pendulum_constant = 0.0;
     f.lateral_apex_distance = report.alpha.value as f32;
     f.min_lateral_exchange = report.delta.value as f32;
     f.max_lateral_exchange = report.omega.value as f32;

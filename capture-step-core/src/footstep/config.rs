@@ -54,12 +54,11 @@ pub struct FootstepConfig {
     /// C: pendulum constant of ẍ = C²x (Eq. 13), 1/s. Fitted, not √(g/h). The
     /// lateral axis's; the sagittal axis has its own, `sagittal_pendulum_constant`.
     pub pendulum_constant: f32,
-    /// C_x: the sagittal axis's own pendulum constant, 1/s, if it has one. The paper
-    /// fits one C for both axes: `None` (the default; in TOML: the key left out) uses
-    /// `pendulum_constant` for both. A robot whose sagittal dynamics differ from its
-    /// lateral ones fits its own (`docs/paper-notes.md`, N12).
-    #[cfg_attr(feature = "serde", serde(default))]
-    pub sagittal_pendulum_constant: Option<f32>,
+    /// C_x: the sagittal axis's own pendulum constant, 1/s, or 0 for none. The paper
+    /// fits one C for both axes: 0 (the default) uses `pendulum_constant` for both. A
+    /// robot whose sagittal dynamics differ from its lateral ones fits its own
+    /// (`docs/paper-notes.md`, N12); then it must lie within [0.5, 20].
+    pub sagittal_pendulum_constant: f32,
     /// α: lateral apex distance of the reference trajectory (Fig. 7b), m.
     pub lateral_apex_distance: f32,
     /// δ: minimal lateral support-exchange distance, m. Must exceed α.
@@ -136,7 +135,7 @@ impl Default for FootstepConfig {
         let sagittal_exchange = 0.25 * math::sinh(pendulum_constant * tau) / pendulum_constant;
         FootstepConfig {
             pendulum_constant,
-            sagittal_pendulum_constant: None,
+            sagittal_pendulum_constant: 0.0,
             lateral_apex_distance: alpha,
             min_lateral_exchange: delta,
             max_lateral_exchange: 0.225,
@@ -180,8 +179,13 @@ impl FootstepConfig {
             0.5,
             20.0,
         )?;
-        if let Some(sagittal) = self.sagittal_pendulum_constant {
-            check::range("footstep.sagittal_pendulum_constant", sagittal, 0.5, 20.0)?;
+        if self.sagittal_pendulum_constant != 0.0 {
+            check::range(
+                "footstep.sagittal_pendulum_constant",
+                self.sagittal_pendulum_constant,
+                0.5,
+                20.0,
+            )?;
         }
         check::range(
             "footstep.lateral_apex_distance",
@@ -345,9 +349,11 @@ impl FootstepConfig {
     pub fn shape(&self) -> ReferenceShape {
         ReferenceShape {
             pendulum_constant: self.pendulum_constant,
-            sagittal_pendulum_constant: self
-                .sagittal_pendulum_constant
-                .unwrap_or(self.pendulum_constant),
+            sagittal_pendulum_constant: if self.sagittal_pendulum_constant == 0.0 {
+                self.pendulum_constant
+            } else {
+                self.sagittal_pendulum_constant
+            },
             lateral_apex_distance: self.lateral_apex_distance,
             min_lateral_exchange: self.min_lateral_exchange,
             max_lateral_exchange: self.max_lateral_exchange,
