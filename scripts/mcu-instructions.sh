@@ -56,7 +56,9 @@ fi
 echo "mcu: $(qemu-system-arm --version | head -n 1)"
 
 # ---- plugin ------------------------------------------------------------------------
-PLUGIN_DIR="$FW/target/plugin"
+# The firmware's target directory: CARGO_TARGET_DIR (absolute) if set, as cargo does.
+TARGET_DIR="${CARGO_TARGET_DIR:-$FW/target}"
+PLUGIN_DIR="$TARGET_DIR/plugin"
 PLUGIN="$PLUGIN_DIR/libsevcount.so"
 mkdir -p "$PLUGIN_DIR"
 gcc -shared -fPIC -O2 -Wall -Wextra -fvisibility=hidden -o "$PLUGIN" "$FW/plugin/sevcount.c"
@@ -91,7 +93,7 @@ for profile in $PROFILES; do
   esac
   echo "== [$label] build"
   (cd "$FW" && cargo build --locked --profile "$profile")
-  ELF="$FW/target/thumbv7em-none-eabihf/$profile/capture-step-mcu-qemu"
+  ELF="$TARGET_DIR/thumbv7em-none-eabihf/$profile/capture-step-mcu-qemu"
   COUNTS="$WORK/counts-$profile.txt"
   OUT="$WORK/firmware-$profile.txt"
   PLUGIN_ARGS="$PLUGIN,out=$COUNTS"

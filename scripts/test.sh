@@ -24,6 +24,7 @@ cargo build -p capture-step-core --target thumbv7em-none-eabihf --release --feat
 echo "== capture-step-hal for thumbv7em-none-eabihf (no_std, no alloc)"
 cargo build -p capture-step-hal --target thumbv7em-none-eabihf --release
 cargo build -p capture-step-hal --target thumbv7em-none-eabihf --release --features defmt
+cargo build -p capture-step-hal --target thumbv7em-none-eabihf --release --features async,defmt
 echo "== Cortex-M4F firmware (QEMU): fmt, clippy, instructions per tick, bit-identical trace"
 (cd examples/mcu-qemu && cargo fmt -- --check && cargo clippy --release -- -D warnings)
 # Gates the shipped build (opt-level 3): max ≤ 15,000 instructions per tick and the
@@ -33,4 +34,11 @@ echo "== the root package without MuJoCo (capture-step-sim without its default f
 # A MuJoCo folder that does not exist: mujoco-rs's build script would fail if anything
 # the root package builds depended on it.
 MUJOCO_DYNAMIC_LINK_DIR=/nonexistent cargo check -p capture-step --all-targets
+echo "== Cortex-M4F board-loop firmware (QEMU): BoardLoop + core against the emulated chain"
+# Instructions per cycle, core tick and bus handling apart; exits non-zero if the
+# firmware's fault checks fail. About 40 s from a clean build, 1 s to run.
+bash scripts/mcu-board-loop.sh
+echo "== OpenCR (STM32F746) firmware example: fmt, clippy, build for thumbv7em-none-eabihf"
+(cd examples/opencr && cargo fmt -- --check && cargo clippy --release --locked -- -D warnings \
+  && cargo build --release --locked)
 echo "== all checks passed"

@@ -717,3 +717,73 @@ impl embedded_io::Read for Emulator<'_> {
         Ok(n)
     }
 }
+
+/// An emulated IMU for the board loop: a level trunk (plus a set attitude) with a
+/// small deterministic wobble (a real IMU is never bit-identical from one cycle to the
+/// next, and the core flags a frozen one as stale), and injectable failures.
+#[derive(Debug, Clone, Default)]
+pub struct EmuImu {
+    /// Trunk roll, rad.
+    pub roll: f32,
+    /// Trunk pitch, rad.
+    pub pitch: f32,
+    /// Fault: the next this many reads fail.
+    pub fail_next: u32,
+    reads: u32,
+}
+
+/// The emulated IMU's injected failure.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EmuImuError;
+
+impl EmuImu {
+    /// A level, healthy IMU.
+    pub const fn new() -> Self {
+        Self {
+            roll: 0.0,
+            pitch: 0.0,
+            fail_next: 0,
+            reads: 0,
+        }
+    }
+
+    /// Reads so far (failed ones included).
+    pub fn reads(&self) -> u32 {
+        self.reads
+    }
+}
+
+impl crate::board_loop::Imu for EmuImu {
+    type Error = EmuImuError;
+    fn read(&mut self) -> Result<capture_step_core::ImuReading, EmuImuError> {
+        self.reads = self.reads.wrapping_add(1);
+        if self.fail_next > 0 {
+            self.fail_next -= 1;
+            return Err(EmuImuError);
+        }
+        let wobble = 1e-4 * (self.reads % 7) as f32;
+        Ok(capture_step_core::ImuReading::Attitude {
+            roll: self.roll + wobble,
+            pitch: self.pitch - wobble,
+        })
+    }
+}
+
+#[cfg(feature = "async")]
+impl embedded_io_async::Read for Emulator<'_> {
+    /// As the blocking read (the emulator never has to wait in real time).
+    async fn read(&mut self, buf: &mut [u8]) -> Result<usize, EmuTimeout> {
+        embedded_io::Read::read(self, buf)
+    }
+}
+
+#[cfg(feature = "async")]
+impl embedded_io_async::Write for Emulator<'_> {
+    async fn write(&mut self, buf: &[u8]) -> Result<usize, EmuTimeout> {
+        embedded_io::Write::write(self, buf)
+    }
+
+    async fn flush(&mut self) -> Result<(), EmuTimeout> {
+        embedded_io::Write::flush(self)
+    }
+}

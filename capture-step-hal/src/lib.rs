@@ -8,8 +8,10 @@
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
+pub mod board_loop;
 pub mod dynamixel;
 pub mod imu;
+pub mod joint_map;
 pub mod time;
 
 #[cfg(feature = "emulator")]

@@ -164,7 +164,7 @@ impl BusConfig {
         (bytes as u64 * 10 * 1_000_000).div_ceil(baud)
     }
 
-    fn status_overhead(&self) -> usize {
+    pub(crate) fn status_overhead(&self) -> usize {
         match self.protocol {
             Protocol::V1 => p1::STATUS_OVERHEAD,
             Protocol::V2 => p2::STATUS_OVERHEAD,
@@ -248,33 +248,39 @@ pub struct BusStats {
     pub stale_bytes: u32,
 }
 
-enum Rx {
+pub(crate) enum Rx {
     V1(Parser1<RX_CAPACITY>),
     V2(Parser2<RX_CAPACITY>),
 }
 
 /// One received status, borrowed from the parser.
-struct RxStatus<'a> {
+pub(crate) struct RxStatus<'a> {
     id: u8,
     error: u8,
     params: &'a [u8],
 }
 
 impl Rx {
-    fn feed(&mut self, data: &[u8]) -> usize {
+    pub(crate) fn new(protocol: Protocol) -> Self {
+        match protocol {
+            Protocol::V1 => Rx::V1(Parser1::new()),
+            Protocol::V2 => Rx::V2(Parser2::new()),
+        }
+    }
+    pub(crate) fn feed(&mut self, data: &[u8]) -> usize {
         match self {
             Self::V1(p) => p.feed(data),
             Self::V2(p) => p.feed(data),
         }
     }
-    fn reset(&mut self) {
+    pub(crate) fn reset(&mut self) {
         match self {
             Self::V1(p) => p.reset(),
             Self::V2(p) => p.reset(),
         }
     }
     /// The next status: `Err(None)` for a valid packet that is not a status.
-    fn next(&mut self) -> Option<Result<RxStatus<'_>, Option<FrameError>>> {
+    pub(crate) fn next(&mut self) -> Option<Result<RxStatus<'_>, Option<FrameError>>> {
         Some(match self {
             Self::V1(p) => match p.next_frame()? {
                 Ok(f) => p1::parse_status(&f)
@@ -313,10 +319,136 @@ pub struct Bus<P, D, C> {
 
 type BusError<P, D> = Error<<P as embedded_io::ErrorType>::Error, <D as PinErrorType>::Error>;
 
-/// Per-reply bookkeeping of one transaction.
-struct Expect<'a> {
+/// The bookkeeping of collecting the status packets of one transaction, independent of
+/// how the bytes arrive (shared by the blocking and the async bus).
+pub(crate) struct Collect<'a, S, Pe> {
     ids: &'a [u8],
     got: u64,
+    all: u64,
+    bad_frames: usize,
+    malformed: usize,
+    unexpected: usize,
+    status_error: Option<(u8, u8)>,
+    wrong_id: Option<Error<S, Pe>>,
+    wrong_replies: usize,
+}
+
+impl<'a, S, Pe> Collect<'a, S, Pe> {
+    /// Expects one status from each of `ids`.
+    pub(crate) fn new(ids: &'a [u8]) -> Self {
+        Self {
+            ids,
+            got: 0,
+            all: if ids.len() >= 64 {
+                u64::MAX
+            } else {
+                (1u64 << ids.len()) - 1
+            },
+            bad_frames: 0,
+            malformed: 0,
+            unexpected: 0,
+            status_error: None,
+            wrong_id: None,
+            wrong_replies: 0,
+        }
+    }
+
+    /// Feeds received bytes to the parser.
+    pub(crate) fn feed(&mut self, rx: &mut Rx, bytes: &[u8]) {
+        for &b in bytes {
+            // The parser always has room after a drain (a frame is at most its
+            // capacity); a byte it refuses is a frame too long, dropped.
+            if rx.feed(&[b]) == 0 {
+                self.malformed += 1;
+            }
+        }
+    }
+
+    /// Takes every complete frame out of the parser; `Some` once the transaction is
+    /// decided (all statuses in, or every reply accounted for with a bad one).
+    pub(crate) fn drain(
+        &mut self,
+        rx: &mut Rx,
+        stats: &mut BusStats,
+        on_status: &mut impl FnMut(usize, u8, &[u8]) -> Result<(), Error<S, Pe>>,
+    ) -> Option<Result<(), Error<S, Pe>>> {
+        while let Some(item) = rx.next() {
+            match item {
+                Err(Some(FrameError::Checksum)) => {
+                    self.bad_frames += 1;
+                    stats.checksum_errors = stats.checksum_errors.saturating_add(1);
+                }
+                Err(Some(FrameError::Malformed)) => self.malformed += 1,
+                Err(None) => self.unexpected += 1,
+                Ok(status) => {
+                    let slot = (0..self.ids.len())
+                        .find(|&i| self.ids[i] == status.id && self.got & (1 << i) == 0);
+                    let Some(slot) = slot else {
+                        // Keep collecting: the servos after it still answer, and
+                        // their replies would spill into the next transaction.
+                        if self.wrong_id.is_none() {
+                            let missing = (0..self.ids.len())
+                                .find(|&i| self.got & (1 << i) == 0)
+                                .map_or(status.id, |i| self.ids[i]);
+                            self.wrong_id = Some(Error::WrongId {
+                                expected: missing,
+                                got: status.id,
+                            });
+                        }
+                        self.wrong_replies += 1;
+                        continue;
+                    };
+                    self.got |= 1 << slot;
+                    if status.error != 0 && self.status_error.is_none() {
+                        self.status_error = Some((status.id, status.error));
+                    }
+                    match on_status(slot, status.error, status.params) {
+                        // A servo reporting an error may send no data: its error is
+                        // the one to report.
+                        Err(Error::Malformed) if status.error != 0 => {}
+                        Err(e) => return Some(Err(e)),
+                        Ok(()) => {}
+                    }
+                }
+            }
+        }
+        let received = self.got.count_ones() as usize;
+        if self.got == self.all {
+            if let Some(e) = self.wrong_id.take() {
+                return Some(Err(e));
+            }
+            return Some(match self.status_error {
+                Some((id, error)) => Err(Error::Status { id, error }),
+                None => Ok(()),
+            });
+        }
+        if (self.bad_frames > 0 || self.wrong_replies > 0)
+            && received + self.bad_frames + self.wrong_replies >= self.ids.len()
+        {
+            return Some(Err(self.wrong_id.take().unwrap_or(Error::Checksum)));
+        }
+        None
+    }
+
+    /// The error when the deadline passed before the transaction was decided.
+    pub(crate) fn timed_out(&mut self, stats: &mut BusStats) -> Error<S, Pe> {
+        stats.timeouts = stats.timeouts.saturating_add(1);
+        if let Some(e) = self.wrong_id.take() {
+            return e;
+        }
+        if self.bad_frames > 0 {
+            Error::Checksum
+        } else if self.malformed > 0 {
+            Error::Malformed
+        } else if self.unexpected > 0 {
+            Error::Unexpected
+        } else {
+            let missing = (0..self.ids.len())
+                .find(|&i| self.got & (1 << i) == 0)
+                .map_or(0, |i| self.ids[i]);
+            Error::Timeout { id: missing }
+        }
+    }
 }
 
 impl<P, D, C> Bus<P, D, C>
@@ -328,10 +460,7 @@ where
     /// A bus over `port`, switching `dir` high while transmitting (use [`NoPin`] when
     /// the adapter does it), with deadlines from `clock`.
     pub fn new(port: P, dir: D, clock: C, config: BusConfig) -> Self {
-        let rx = match config.protocol {
-            Protocol::V1 => Rx::V1(Parser1::new()),
-            Protocol::V2 => Rx::V2(Parser2::new()),
-        };
+        let rx = Rx::new(config.protocol);
         Self {
             port,
             dir,
@@ -361,6 +490,11 @@ where
     /// Changes the assumed Return Delay Time (after writing the register), in µs.
     pub fn set_return_delay_us(&mut self, us: u32) {
         self.config.return_delay_us = us;
+    }
+
+    /// The clock the deadlines are measured on.
+    pub fn clock(&self) -> &C {
+        &self.clock
     }
 
     /// Counters since creation.
@@ -466,82 +600,17 @@ where
         deadline: u64,
         mut on_status: impl FnMut(usize, u8, &[u8]) -> Result<(), BusError<P, D>>,
     ) -> Result<(), BusError<P, D>> {
-        let mut expect = Expect { ids, got: 0 };
-        let all = if ids.len() >= 64 {
-            u64::MAX
-        } else {
-            (1u64 << ids.len()) - 1
-        };
-        let (mut bad_frames, mut malformed, mut unexpected) = (0usize, 0usize, 0usize);
-        let mut status_error: Option<(u8, u8)> = None;
+        let mut c = Collect::new(ids);
         let mut chunk = [0u8; 16];
         loop {
-            while let Some(item) = self.rx.next() {
-                match item {
-                    Err(Some(FrameError::Checksum)) => {
-                        bad_frames += 1;
-                        self.stats.checksum_errors = self.stats.checksum_errors.saturating_add(1);
-                    }
-                    Err(Some(FrameError::Malformed)) => malformed += 1,
-                    Err(None) => unexpected += 1,
-                    Ok(status) => {
-                        let slot = (0..expect.ids.len())
-                            .find(|&i| expect.ids[i] == status.id && expect.got & (1 << i) == 0);
-                        let Some(slot) = slot else {
-                            let missing = (0..expect.ids.len())
-                                .find(|&i| expect.got & (1 << i) == 0)
-                                .map_or(status.id, |i| expect.ids[i]);
-                            return Err(Error::WrongId {
-                                expected: missing,
-                                got: status.id,
-                            });
-                        };
-                        expect.got |= 1 << slot;
-                        if status.error != 0 && status_error.is_none() {
-                            status_error = Some((status.id, status.error));
-                        }
-                        match on_status(slot, status.error, status.params) {
-                            // A servo reporting an error may send no data: its error
-                            // is the one to report.
-                            Err(Error::Malformed) if status.error != 0 => {}
-                            other => other?,
-                        }
-                    }
-                }
-            }
-            let received = expect.got.count_ones() as usize;
-            if expect.got == all {
-                return match status_error {
-                    Some((id, error)) => Err(Error::Status { id, error }),
-                    None => Ok(()),
-                };
-            }
-            if bad_frames > 0 && received + bad_frames >= ids.len() {
-                return Err(Error::Checksum);
+            if let Some(done) = c.drain(&mut self.rx, &mut self.stats, &mut on_status) {
+                return done;
             }
             if self.now() > deadline {
-                self.stats.timeouts = self.stats.timeouts.saturating_add(1);
-                return Err(if bad_frames > 0 {
-                    Error::Checksum
-                } else if malformed > 0 {
-                    Error::Malformed
-                } else if unexpected > 0 {
-                    Error::Unexpected
-                } else {
-                    let missing = (0..ids.len())
-                        .find(|&i| expect.got & (1 << i) == 0)
-                        .map_or(0, |i| ids[i]);
-                    Error::Timeout { id: missing }
-                });
+                return Err(c.timed_out(&mut self.stats));
             }
             let n = self.read_chunk(&mut chunk)?;
-            for &b in &chunk[..n] {
-                // The parser always has room after a drain (a frame is at most its
-                // capacity); a byte it refuses is a frame too long, dropped.
-                if self.rx.feed(&[b]) == 0 {
-                    malformed += 1;
-                }
-            }
+            c.feed(&mut self.rx, &chunk[..n]);
         }
     }
 
@@ -672,6 +741,19 @@ where
         ids: &[u8],
         out: &mut [u8],
     ) -> Result<(), BusError<P, D>> {
+        self.sync_read_tracked(address, length, ids, out, &mut 0)
+    }
+
+    /// [`Self::sync_read`], setting bit `i` of `received` for each servo `i` whose data
+    /// arrived (also when the transaction as a whole fails).
+    fn sync_read_tracked(
+        &mut self,
+        address: u16,
+        length: usize,
+        ids: &[u8],
+        out: &mut [u8],
+        received: &mut u64,
+    ) -> Result<(), BusError<P, D>> {
         if self.config.protocol != Protocol::V2 {
             return Err(Error::Unsupported);
         }
@@ -684,6 +766,7 @@ where
                 return Err(Error::Malformed);
             }
             out[slot * length..(slot + 1) * length].copy_from_slice(params);
+            *received |= 1 << slot;
             Ok(())
         })
     }
@@ -695,6 +778,20 @@ where
         length: usize,
         ids: &[u8],
         out: &mut [u8],
+    ) -> Result<(), BusError<P, D>> {
+        self.fast_sync_read_tracked(address, length, ids, out, &mut 0)
+    }
+
+    /// [`Self::fast_sync_read`], setting bit `i` of `received` for each servo `i` whose
+    /// block arrived (the packet's CRC covers every block: all or none, except that a
+    /// block from a wrong ID stops the count there).
+    fn fast_sync_read_tracked(
+        &mut self,
+        address: u16,
+        length: usize,
+        ids: &[u8],
+        out: &mut [u8],
+        received: &mut u64,
     ) -> Result<(), BusError<P, D>> {
         if self.config.protocol != Protocol::V2 {
             return Err(Error::Unsupported);
@@ -733,6 +830,7 @@ where
                     status_error = Some((id, block.error.0));
                 }
                 out[i * length..(i + 1) * length].copy_from_slice(block.data);
+                *received |= 1 << i;
             }
             Ok(())
         })
@@ -759,6 +857,17 @@ where
         &mut self,
         items: &[p2::BulkItem],
         out: &mut [u8],
+    ) -> Result<(), BusError<P, D>> {
+        self.bulk_read_tracked(items, out, &mut 0)
+    }
+
+    /// [`Self::bulk_read`], setting bit `i` of `received` for each item `i` whose data
+    /// arrived (also when the transaction as a whole fails).
+    fn bulk_read_tracked(
+        &mut self,
+        items: &[p2::BulkItem],
+        out: &mut [u8],
+        received: &mut u64,
     ) -> Result<(), BusError<P, D>> {
         if items.is_empty() || items.len() > MAX_SERVOS {
             return Err(Error::Encode(EncodeError::InvalidArgument));
@@ -799,6 +908,7 @@ where
                 return Err(Error::Malformed);
             }
             out[range].copy_from_slice(params);
+            *received |= 1 << slot;
             Ok(())
         })
     }
@@ -841,14 +951,31 @@ where
         servos: &[Servo],
         goals_rad: &[f32],
     ) -> Result<(), BusError<P, D>> {
+        if goals_rad.len() != servos.len() || servos.len() > MAX_SERVOS {
+            return Err(Error::Encode(EncodeError::InvalidArgument));
+        }
+        let mut counts = [0i32; MAX_SERVOS];
+        for ((c, s), &g) in counts.iter_mut().zip(servos).zip(goals_rad) {
+            *c = s.model.rad_to_counts(g);
+        }
+        self.write_goal_counts(servos, &counts[..servos.len()])
+    }
+
+    /// Sync-writes one Goal Position per servo, in counts (each clamped to the model's
+    /// 0–4095 position-mode range before it is encoded).
+    pub fn write_goal_counts(
+        &mut self,
+        servos: &[Servo],
+        counts: &[i32],
+    ) -> Result<(), BusError<P, D>> {
         self.check_protocol(servos)?;
-        if goals_rad.len() != servos.len() {
+        if counts.len() != servos.len() {
             return Err(Error::Encode(EncodeError::InvalidArgument));
         }
         let reg = Self::common(servos, |m| m.registers().goal_position)?;
         let mut data = [[0u8; 4]; MAX_SERVOS];
-        for ((d, s), &g) in data.iter_mut().zip(servos).zip(goals_rad) {
-            *d = s.model.encode_goal(g).0;
+        for (d, &c) in data.iter_mut().zip(counts) {
+            *d = c.clamp(0, super::models::COUNTS_PER_REV - 1).to_le_bytes();
         }
         let size = reg.size as usize;
         self.sync_write(
@@ -868,8 +995,31 @@ where
         method: ReadMethod,
         out_rad: &mut [f32],
     ) -> Result<(), BusError<P, D>> {
+        if out_rad.len() != servos.len() || servos.len() > MAX_SERVOS {
+            return Err(Error::Encode(EncodeError::InvalidArgument));
+        }
+        let mut counts = [0i32; MAX_SERVOS];
+        self.read_present_counts(servos, method, &mut counts[..servos.len()], &mut 0)?;
+        for ((o, s), &c) in out_rad.iter_mut().zip(servos).zip(&counts) {
+            *o = s.model.counts_to_rad(c);
+        }
+        Ok(())
+    }
+
+    /// Reads every servo's Present Position in counts with `method`. Bit `i` of
+    /// `received` is set for each servo `i` whose position arrived and landed in
+    /// `out_counts[i]`, also when the transaction as a whole returns an error (a
+    /// missing servo, a corrupt reply): the caller can use the data it got and retry
+    /// the rest. Entries without their bit are left as they were.
+    pub fn read_present_counts(
+        &mut self,
+        servos: &[Servo],
+        method: ReadMethod,
+        out_counts: &mut [i32],
+        received: &mut u64,
+    ) -> Result<(), BusError<P, D>> {
         self.check_protocol(servos)?;
-        if out_rad.len() != servos.len() {
+        if out_counts.len() != servos.len() || servos.is_empty() {
             return Err(Error::Encode(EncodeError::InvalidArgument));
         }
         let mut ids = [0u8; MAX_SERVOS];
@@ -878,45 +1028,61 @@ where
         }
         let ids = &ids[..servos.len()];
         let mut raw = [0u8; MAX_SERVOS * 4];
-        let size = match method {
-            ReadMethod::Sync | ReadMethod::FastSync => {
-                let reg = Self::common(servos, |m| m.registers().present_position)?;
-                let size = reg.size as usize;
-                let out = &mut raw[..ids.len() * size];
-                if method == ReadMethod::Sync {
-                    self.sync_read(reg.address, size, ids, out)?;
-                } else {
-                    self.fast_sync_read(reg.address, size, ids, out)?;
+        let reg = Self::common(servos, |m| m.registers().present_position)?;
+        let size = reg.size as usize;
+        let mut got = 0u64;
+        let result = {
+            let out = &mut raw[..ids.len() * size];
+            match method {
+                ReadMethod::Sync => self.sync_read_tracked(reg.address, size, ids, out, &mut got),
+                ReadMethod::FastSync => {
+                    self.fast_sync_read_tracked(reg.address, size, ids, out, &mut got)
                 }
-                size
-            }
-            ReadMethod::Bulk => {
-                let mut items = [p2::BulkItem {
-                    id: 0,
-                    address: 0,
-                    length: 0,
-                }; MAX_SERVOS];
-                for (item, s) in items.iter_mut().zip(servos) {
-                    let reg = s.model.registers().present_position;
-                    *item = p2::BulkItem {
-                        id: s.id,
-                        address: reg.address,
-                        length: reg.size as u16,
-                    };
+                ReadMethod::Bulk => {
+                    let mut items = [p2::BulkItem {
+                        id: 0,
+                        address: 0,
+                        length: 0,
+                    }; MAX_SERVOS];
+                    for (item, s) in items.iter_mut().zip(servos) {
+                        *item = p2::BulkItem {
+                            id: s.id,
+                            address: reg.address,
+                            length: reg.size as u16,
+                        };
+                    }
+                    self.bulk_read_tracked(&items[..servos.len()], out, &mut got)
                 }
-                // Same model family on one bus: every item has the same size.
-                let size = Self::common(servos, |m| m.registers().present_position)?.size as usize;
-                self.bulk_read(&items[..servos.len()], &mut raw[..servos.len() * size])?;
-                size
             }
         };
-        for (i, (o, s)) in out_rad.iter_mut().zip(servos).enumerate() {
-            *o = s
-                .model
-                .decode_position(&raw[i * size..(i + 1) * size])
-                .ok_or(Error::Malformed)?;
+        let mut malformed = false;
+        for (i, (o, s)) in out_counts.iter_mut().zip(servos).enumerate() {
+            if got & (1 << i) == 0 {
+                continue;
+            }
+            match s.model.decode_counts(&raw[i * size..(i + 1) * size]) {
+                Some(c) => {
+                    *o = c;
+                    *received |= 1 << i;
+                }
+                None => malformed = true,
+            }
+        }
+        result?;
+        if malformed {
+            return Err(Error::Malformed);
         }
         Ok(())
+    }
+
+    /// Reads one servo's Present Position in counts (a READ; for retrying a servo a
+    /// group read missed).
+    pub fn read_present_count(&mut self, servo: &Servo) -> Result<i32, BusError<P, D>> {
+        let reg = servo.model.registers().present_position;
+        let mut raw = [0u8; 4];
+        let raw = &mut raw[..reg.size as usize];
+        self.read(servo.id, reg.address, raw)?;
+        servo.model.decode_counts(raw).ok_or(Error::Malformed)
     }
 
     fn write_register(

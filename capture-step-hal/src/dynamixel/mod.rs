@@ -3,6 +3,8 @@
 
 pub mod budget;
 pub mod bus;
+#[cfg(feature = "async")]
+pub mod bus_async;
 pub mod checksum;
 pub mod models;
 pub mod packet;

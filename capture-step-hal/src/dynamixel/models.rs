@@ -194,12 +194,28 @@ impl Model {
     /// The angle in rad in Present Position bytes, or `None` if they are not the
     /// register's size.
     pub fn decode_position(self, bytes: &[u8]) -> Option<f32> {
-        let counts = match bytes {
-            [a, b] if self.protocol() == Protocol::V1 => u16::from_le_bytes([*a, *b]) as i32,
-            [a, b, c, d] if self.protocol() == Protocol::V2 => i32::from_le_bytes([*a, *b, *c, *d]),
-            _ => return None,
-        };
-        Some(self.counts_to_rad(counts))
+        Some(self.counts_to_rad(self.decode_counts(bytes)?))
+    }
+
+    /// The counts in Present Position bytes (little-endian; 2 bytes on Protocol 1.0,
+    /// 4 signed on 2.0), or `None` if they are not the register's size.
+    pub fn decode_counts(self, bytes: &[u8]) -> Option<i32> {
+        match bytes {
+            [a, b] if self.protocol() == Protocol::V1 => Some(u16::from_le_bytes([*a, *b]) as i32),
+            [a, b, c, d] if self.protocol() == Protocol::V2 => {
+                Some(i32::from_le_bytes([*a, *b, *c, *d]))
+            }
+            _ => None,
+        }
+    }
+
+    /// The smallest and largest angle a Goal Position can reach in position mode, in
+    /// rad (counts 0 and 4095, 0 rad at the centre count 2048).
+    pub fn angle_range(self) -> (f32, f32) {
+        (
+            self.counts_to_rad(0),
+            self.counts_to_rad(COUNTS_PER_REV - 1),
+        )
     }
 
     /// PWM duty (fraction of full scale) per rad of position error at raw P gain `raw`:

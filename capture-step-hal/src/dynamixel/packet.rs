@@ -288,6 +288,10 @@ impl<const N: usize> RawBuffer<N> {
 
     fn drop_front(&mut self, n: usize) {
         let n = n.min(self.len);
+        if n == 0 {
+            // Nothing to drop: no move (this runs for every byte fed and every poll).
+            return;
+        }
         self.buf.copy_within(n..self.len, 0);
         self.len -= n;
     }

@@ -11,6 +11,12 @@
  * from 9.0 on, qemu_plugin_insn_data has a different signature and this file would need
  * the real header).
  *
+ * Pausing: a Thumb `YIELD` (0xbf10) inside an interval pauses the count, the next
+ * `YIELD` resumes it. Each line is then "<counted> <paused>": the instructions of the
+ * interval outside and inside the paused stretches (the second column is 0 for a
+ * firmware that never executes YIELD; the first column is unchanged by this feature).
+ * The board-loop firmware pauses around the emulated servos' work.
+ *
  * Arguments (-plugin ./libsevcount.so,out=FILE[,hist=FILE]):
  *   out=FILE   where to write the per-interval counts (default: QEMU's plugin log).
  *   hist=FILE  also write "<address, decimal> <executions>" for every instruction executed inside
@@ -79,6 +85,10 @@ static uint64_t insn_count;      /* every executed instruction (inline add) */
 static uint64_t interval_start;  /* insn_count at the first SEV of the open pair */
 static bool in_interval;
 static uint64_t markers;
+static bool paused;              /* between a pausing YIELD and the resuming one */
+static uint64_t pause_start;     /* insn_count at the pausing YIELD */
+static uint64_t paused_total;    /* every paused instruction so far */
+static uint64_t paused_at_open;  /* paused_total at the first SEV of the open pair */
 
 static FILE *out;
 static char *out_path;
@@ -97,10 +107,27 @@ static void on_sev(unsigned int vcpu, void *udata)
     markers++;
     if (!in_interval) {
         interval_start = insn_count;
+        paused_at_open = paused_total;
         in_interval = true;
     } else {
-        fprintf(out, "%" PRIu64 "\n", insn_count - interval_start);
+        uint64_t p = paused_total - paused_at_open;
+        fprintf(out, "%" PRIu64 " %" PRIu64 "\n", insn_count - interval_start - p, p);
         in_interval = false;
+    }
+}
+
+static void on_yield(unsigned int vcpu, void *udata)
+{
+    (void)vcpu;
+    (void)udata;
+    /* insn_count includes this YIELD: the pausing one is counted, the resuming one
+     * is not. */
+    if (!paused) {
+        pause_start = insn_count;
+        paused = true;
+    } else {
+        paused_total += insn_count - pause_start;
+        paused = false;
     }
 }
 
@@ -125,6 +152,9 @@ static void tb_trans(qemu_plugin_id_t id, struct qemu_plugin_tb *tb)
             memcpy(&op, qemu_plugin_insn_data(insn), 2);
             if (op == 0xbf40) { /* SEV (T1) */
                 qemu_plugin_register_vcpu_insn_exec_cb(insn, on_sev,
+                                                       QEMU_PLUGIN_CB_NO_REGS, NULL);
+            } else if (op == 0xbf10) { /* YIELD (T1) */
+                qemu_plugin_register_vcpu_insn_exec_cb(insn, on_yield,
                                                        QEMU_PLUGIN_CB_NO_REGS, NULL);
             }
         }
