@@ -1,8 +1,22 @@
 #!/usr/bin/env bash
-# The main job, from a fresh clone: the pendulum-world push experiment (open loop vs
-# capture steps vs the capturability bound). Prints a table and, as its last line, a
-# JSON summary.
+# The main job, from a fresh clone (as root on Debian): the MuJoCo robot starts, walks
+# forward, sideways, turns and stops, then every command of issue 8 closed and open
+# loop (scripts/sim-demo.sh, into out/sim/: summary, plots, video, logs), and the
+# pendulum-world push experiment (scripts/pendulum.sh, into out/pendulum/). Prints where
+# everything is, and as its last line the simulator's one-line JSON summary.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
-cargo run --release --example lipm_push_recovery -- "$@"
+# The video needs ffmpeg (MuJoCo renders offscreen through EGL; Mesa comes with it).
+if ! command -v ffmpeg >/dev/null 2>&1 && command -v apt-get >/dev/null 2>&1 && [ "$(id -u)" = 0 ]; then
+  echo "== installing ffmpeg for the video" >&2
+  apt-get install -y --no-install-recommends ffmpeg libegl1 libegl-mesa0 libgl1-mesa-dri >/dev/null 2>&1 \
+    || (apt-get update >/dev/null 2>&1 && apt-get install -y --no-install-recommends ffmpeg libegl1 libegl-mesa0 libgl1-mesa-dri >/dev/null 2>&1) \
+    || echo "   (ffmpeg could not be installed: no video)" >&2
+fi
+echo "== pendulum world: push experiment (out/pendulum/)" >&2
+mkdir -p out/pendulum
+bash scripts/pendulum.sh > out/pendulum/summary.txt
+tail -n 1 out/pendulum/summary.txt >&2
+echo "== MuJoCo robot (out/sim/)" >&2
+bash scripts/sim-demo.sh

@@ -267,3 +267,105 @@ mod tests {
         assert!(e.contains("unknown IMU"), "{e}");
     }
 }
+
+/// Reads a controller configuration from a TOML file that names only the parameters it
+/// changes (`[footstep]`, `[motion.halt_pose]`, … as in `capture_step_core::Config`,
+/// the same files the simulator's robots use): the file is merged onto
+/// [`Config::default`], an unknown key is an error naming its path, and the result is
+/// validated by the core, whose error names the parameter and the reason.
+pub fn load_config(path: &std::path::Path) -> Result<Config, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let user: toml::Table = text
+        .parse()
+        .map_err(|e| format!("{}: not TOML: {e}", path.display()))?;
+    let mut merged =
+        toml::Table::try_from(Config::default()).map_err(|e| format!("{}: {e}", path.display()))?;
+    merge_table(&mut merged, user, "").map_err(|e| format!("{}: {e}", path.display()))?;
+    let config: Config = toml::Value::Table(merged)
+        .try_into()
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    config
+        .validate()
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(config)
+}
+
+/// Merges `user` onto `base` key by key; a key `base` does not have is an error.
+fn merge_table(base: &mut toml::Table, user: toml::Table, prefix: &str) -> Result<(), String> {
+    for (key, value) in user {
+        let path = if prefix.is_empty() {
+            key.clone()
+        } else {
+            format!("{prefix}.{key}")
+        };
+        match (base.get_mut(&key), value) {
+            (None, _) => return Err(format!("unknown parameter `{path}`")),
+            (Some(toml::Value::Table(b)), toml::Value::Table(u)) => merge_table(b, u, &path)?,
+            (Some(toml::Value::Table(_)), _) => {
+                return Err(format!("`{path}` is a section, not a value"));
+            }
+            (Some(slot), toml::Value::Integer(i)) if slot.is_float() => {
+                *slot = toml::Value::Float(i as f64);
+            }
+            (Some(slot), v) => *slot = v,
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod config_file_tests {
+    use super::load_config;
+
+    fn write(text: &str) -> tempfile_path::TempFile {
+        tempfile_path::TempFile::new(text)
+    }
+
+    /// A tiny temporary file (no tempfile dependency for three tests).
+    mod tempfile_path {
+        pub struct TempFile(pub std::path::PathBuf);
+        impl TempFile {
+            pub fn new(text: &str) -> TempFile {
+                use std::sync::atomic::{AtomicU32, Ordering};
+                static N: AtomicU32 = AtomicU32::new(0);
+                let path = std::env::temp_dir().join(format!(
+                    "capture-step-nuc-{}-{}.toml",
+                    std::process::id(),
+                    N.fetch_add(1, Ordering::Relaxed)
+                ));
+                std::fs::write(&path, text).expect("write");
+                TempFile(path)
+            }
+        }
+        impl Drop for TempFile {
+            fn drop(&mut self) {
+                let _ = std::fs::remove_file(&self.0);
+            }
+        }
+    }
+
+    #[test]
+    fn a_partial_file_changes_only_its_parameters() {
+        let f = write("[footstep]\nlatency = 0.054\n[motion.halt_pose]\nfoot_pitch = -0.02\n");
+        let c = load_config(&f.0).expect("loads");
+        let d = capture_step_core::Config::default();
+        assert_eq!(c.footstep.latency, 0.054);
+        assert_eq!(c.motion.halt_pose.foot_pitch, -0.02);
+        assert_eq!(c.estimation, d.estimation);
+        assert_eq!(c.footstep.pendulum_constant, d.footstep.pendulum_constant);
+    }
+
+    #[test]
+    fn an_unknown_key_is_named() {
+        let f = write("[footstep]\nlatencyy = 0.05\n");
+        let e = load_config(&f.0).expect_err("rejected");
+        assert!(e.contains("footstep.latencyy"), "{e}");
+    }
+
+    #[test]
+    fn an_invalid_value_is_named() {
+        let f = write("[footstep]\nlatency = -1\n");
+        let e = load_config(&f.0).expect_err("rejected");
+        assert!(e.contains("footstep.latency"), "{e}");
+    }
+}

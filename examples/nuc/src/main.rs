@@ -129,6 +129,11 @@ struct Args {
     /// Write one CSV line of telemetry per cycle to this file.
     #[arg(long)]
     csv: Option<PathBuf>,
+    /// The controller configuration: a TOML file naming only the parameters that
+    /// differ from the core's defaults (the reference robot); the control period is
+    /// always `--rate`'s.
+    #[arg(long)]
+    config: Option<PathBuf>,
 }
 
 fn parse_address(s: &str) -> Result<u8, String> {
@@ -191,7 +196,10 @@ fn run(args: &Args) -> Result<(), String> {
     bus_config.return_delay_us = args.initial_return_delay_us;
     let bus = Bus::new(io, NoPin, StdClock::new(), bus_config);
 
-    let mut config = Config::default();
+    let mut config = match &args.config {
+        Some(path) => capture_step_nuc::load_config(path)?,
+        None => Config::default(),
+    };
     config.footstep.control_period = period.as_secs_f32();
     let controller = Controller::new(&config).map_err(|e| format!("config: {e}"))?;
     let mut loop_config = LoopConfig::new(read);
