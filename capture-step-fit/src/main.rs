@@ -1,189 +1,20 @@
 //! `capture-step-fit LOG.csv [LOG.csv …] --out fitted.toml --json fit.json`
 
-use capture_step_fit::{
-    FitOptions, OutputOptions, fit_logs, read_config_toml, read_log, write_outputs,
-};
+use capture_step_fit::cli::{FitArgs, run};
 use clap::Parser;
-use std::path::PathBuf;
 use std::process::ExitCode;
 
 /// Fit the capture-step pendulum (C, α, δ, ω, σ and the CoM offset) to CSV logs of a
 /// robot walking open loop, and write a controller configuration with the fitted values.
 #[derive(Parser, Debug)]
 #[command(version, about)]
-struct Args {
-    /// CSV logs (columns by header name: time, com_x, com_vx, com_y, com_vy, support,
-    /// cmd_x, cmd_y, cmd_yaw; extra columns ignored).
-    #[arg(required = true)]
-    logs: Vec<PathBuf>,
-    /// Write the fitted controller configuration (TOML, the whole core `Config`) here.
-    #[arg(long)]
-    out: Option<PathBuf>,
-    /// Write the fit report (JSON) here.
-    #[arg(long)]
-    json: Option<PathBuf>,
-    /// The configuration the logs were recorded with (TOML as written by `--out`);
-    /// its other parameters are kept. Default: the reference robot's defaults.
-    #[arg(long)]
-    base: Option<PathBuf>,
-    /// Do not change `estimation.com_offset_x/y` by the fitted CoM offset.
-    #[arg(long)]
-    keep_com_offset: bool,
-    /// Rows to drop at the start of every step (on top of the robust weighting).
-    #[arg(long, default_value_t = 0)]
-    skip_after_exchange: usize,
-    /// Steps after a command change before a step counts for α, δ, ω, σ.
-    #[arg(long, default_value_t = 2)]
-    settle_steps: usize,
-    /// Usable steps each command needs.
-    #[arg(long, default_value_t = 3)]
-    min_steps_per_command: usize,
-    /// Delay of the velocity column behind the positions, s.
-    #[arg(long, default_value_t = 0.0)]
-    velocity_delay: f64,
-    /// Include every row's residual in the JSON report.
-    #[arg(long)]
-    residual_samples: bool,
-    /// Scale the swing gains K8 and K5 so that the gait realises the footstep the
-    /// controller assumes (needs the optional `foot_x`, `foot_y` columns).
-    #[arg(long)]
-    scale_swing_gains: bool,
-    /// Write a Fig. 5-style SVG per log into this folder (`<log file stem>.svg`).
-    #[arg(long)]
-    plot: Option<PathBuf>,
-    /// Seconds of each log the plot shows (from its first fitted step).
-    #[arg(long, default_value_t = 5.0)]
-    plot_seconds: f64,
-}
-
-fn run(args: &Args) -> Result<bool, capture_step_fit::FitError> {
-    let options = FitOptions {
-        skip_after_exchange: args.skip_after_exchange,
-        settle_steps: args.settle_steps,
-        min_steps_per_command: args.min_steps_per_command,
-        velocity_delay: args.velocity_delay,
-        residual_samples: args.residual_samples,
-        ..FitOptions::default()
-    };
-    let base = match &args.base {
-        Some(path) => read_config_toml(path)?,
-        None => capture_step_core::Config::default(),
-    };
-    let logs = args
-        .logs
-        .iter()
-        .map(|p| read_log(p))
-        .collect::<Result<Vec<_>, _>>()?;
-    let start = std::time::Instant::now();
-    let report = fit_logs(&logs, &options)?;
-    let elapsed = start.elapsed();
-    if let Some(dir) = &args.plot {
-        std::fs::create_dir_all(dir)
-            .map_err(|e| capture_step_fit::FitError::Output(format!("{}: {e}", dir.display())))?;
-        for (log, path) in logs.iter().zip(&args.logs) {
-            let stem = path
-                .file_stem()
-                .map_or_else(|| "log".into(), |s| s.to_string_lossy());
-            let out = dir.join(format!("{stem}.svg"));
-            capture_step_fit::plot::plot_log(&report, log, &out, args.plot_seconds)?;
-        }
-    }
-    let written = write_outputs(
-        &report,
-        &base,
-        &OutputOptions {
-            correct_com_offset: !args.keep_com_offset,
-            scale_swing_gains: args.scale_swing_gains,
-            toml: args.out.as_deref(),
-            json: args.json.as_deref(),
-        },
-    )?;
-    for note in &written.gain_changes {
-        println!("{note}");
-    }
-    let valid = written.validation;
-    let e = |name: &str, est: &capture_step_fit::Estimate, unit: &str| {
-        println!("{name:<7} = {:>9.5} ± {:.5} {unit}", est.value, est.std);
-    };
-    e("C", &report.c, "1/s");
-    e("alpha", &report.alpha, "m");
-    e("delta", &report.delta, "m");
-    e("omega", &report.omega, "m");
-    e("sigma", &report.sigma, "m");
-    e("b_x", &report.com_offset.x, "m");
-    e("b_y", &report.com_offset.y, "m");
-    println!(
-        "{} rows, {} steps ({} rejected residuals), fitted in {:.1} ms",
-        report.summary.rows,
-        report.summary.steps,
-        report.summary.rejected,
-        elapsed.as_secs_f64() * 1e3
-    );
-    if let Some(r) = &report.realised_footstep {
-        if let Some(s) = &r.sagittal {
-            println!(
-                "realised sagittal step {:.4} ± {:.4} m per unit A_x (assumed {:.4}); RMS error {:.4} m assumed, {:.4} m fitted",
-                s.per_unit.value,
-                s.per_unit.std,
-                s.assumed_per_unit.unwrap_or(f64::NAN),
-                s.rms_error_assumed.unwrap_or(f64::NAN),
-                s.rms_error_fitted
-            );
-        }
-        if let Some(l) = &r.lateral {
-            if let Some(t) = &l.travel_per_cycle_per_unit {
-                println!(
-                    "realised sideways travel {:.4} ± {:.4} m per cycle per unit A_y (assumed {:.4}); width {:.4} m (assumed {:.4}); RMS error {:.4} m assumed, {:.4} m fitted",
-                    t.value,
-                    t.std,
-                    l.assumed[3],
-                    l.width.value,
-                    l.assumed[0],
-                    l.rms_error_assumed,
-                    l.rms_error_fitted
-                );
-            }
-        }
-        if let Some(y) = &r.yaw {
-            println!(
-                "realised yaw step {:.4} ± {:.4} rad per unit A_yaw",
-                y.per_unit.value, y.per_unit.std
-            );
-        }
-    }
-    let p = &report.prediction;
-    let q = capture_step_fit::prediction_error(
-        &logs,
-        &report,
-        base.footstep.pendulum_constant as f64,
-        [0.0, 0.0],
-    );
-    for (name, e) in [("fitted", p), ("base", &q)] {
-        println!(
-            "end-of-step prediction, {name} C = {:.4}: RMSE position x {:.4} y {:.4} m, velocity x {:.4} y {:.4} m/s ({} steps)",
-            e.pendulum_constant,
-            e.position_rmse[0],
-            e.position_rmse[1],
-            e.velocity_rmse[0],
-            e.velocity_rmse[1],
-            e.steps
-        );
-    }
-    match valid {
-        Ok(()) => Ok(true),
-        Err(err) => {
-            eprintln!(
-                "warning: the fitted configuration does not validate ({err}); it was written \
-                 anyway: adjust that parameter of the base configuration"
-            );
-            Ok(false)
-        }
-    }
+struct Cli {
+    #[command(flatten)]
+    args: FitArgs,
 }
 
 fn main() -> ExitCode {
-    let args = Args::parse();
-    match run(&args) {
+    match run(&Cli::parse().args) {
         Ok(true) => ExitCode::SUCCESS,
         Ok(false) => ExitCode::from(2),
         Err(err) => {

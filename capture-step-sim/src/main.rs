@@ -35,6 +35,10 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Cmd {
+    /// Fit the pendulum (C, α, δ, ω, σ, CoM offset) to open-loop CSV logs (`walk
+    /// --open-loop --csv`) and write a controller configuration with the fitted values:
+    /// the `capture-step-fit` tool (issue 9), the same arguments.
+    Fit(capture_step_fit::cli::FitArgs),
     /// Stand for a second, then walk at a command; print and write the summary.
     Walk {
         /// The robot folder (robot.xml, joints.toml, config.toml).
@@ -230,6 +234,14 @@ struct WalkOutput<'a> {
 
 fn run(cli: Cli) -> Result<(), SimError> {
     match cli.command {
+        Cmd::Fit(args) => match capture_step_fit::cli::run(&args) {
+            Ok(true) => Ok(()),
+            Ok(false) => Err(SimError::Scenario(
+                "the fitted configuration does not validate (written anyway, see the warning)"
+                    .into(),
+            )),
+            Err(e) => Err(SimError::Scenario(e.to_string())),
+        },
         Cmd::Walk {
             robot,
             command,
