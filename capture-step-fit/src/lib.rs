@@ -549,13 +549,48 @@ pub fn config_toml(config: &capture_step_core::Config) -> Result<String, FitErro
     toml::to_string(config).map_err(|e| FitError::Output(e.to_string()))
 }
 
-/// Reads a configuration TOML as written by [`config_toml`].
+/// Reads a configuration TOML: either the whole configuration as written by
+/// [`config_toml`], or a partial one that names only the parameters differing from
+/// [`capture_step_core::Config::default`] (a simulator robot's `config.toml`). The file
+/// is merged onto the defaults; a key the configuration does not have is an error
+/// naming it.
 pub fn read_config_toml(path: &Path) -> Result<capture_step_core::Config, FitError> {
     let text = std::fs::read_to_string(path).map_err(|source| FitError::Io {
         file: path.display().to_string(),
         source,
     })?;
-    toml::from_str(&text).map_err(|e| FitError::Output(format!("{}: {e}", path.display())))
+    let bad = |e: String| FitError::Output(format!("{}: {e}", path.display()));
+    let user: toml::Table = text.parse().map_err(|e| bad(format!("{e}")))?;
+    let mut merged = toml::Table::try_from(capture_step_core::Config::default())
+        .map_err(|e| bad(e.to_string()))?;
+    merge_onto(&mut merged, user, "").map_err(bad)?;
+    toml::Value::Table(merged)
+        .try_into()
+        .map_err(|e: toml::de::Error| bad(e.to_string()))
+}
+
+/// Merges `user` onto `base` key by key (integers onto floats become floats); a key
+/// `base` does not have is an error naming its path.
+fn merge_onto(base: &mut toml::Table, user: toml::Table, prefix: &str) -> Result<(), String> {
+    for (key, value) in user {
+        let path = if prefix.is_empty() {
+            key.clone()
+        } else {
+            format!("{prefix}.{key}")
+        };
+        match (base.get_mut(&key), value) {
+            (None, _) => return Err(format!("unknown parameter `{path}`")),
+            (Some(toml::Value::Table(b)), toml::Value::Table(u)) => merge_onto(b, u, &path)?,
+            (Some(toml::Value::Table(_)), _) => {
+                return Err(format!("`{path}` is a section, not a value"));
+            }
+            (Some(slot), toml::Value::Integer(i)) if slot.is_float() => {
+                *slot = toml::Value::Float(i as f64);
+            }
+            (Some(slot), v) => *slot = v,
+        }
+    }
+    Ok(())
 }
 
 /// The report as pretty-printed JSON.

@@ -1,0 +1,51 @@
+//! The second robot (`robots/kid-size`: half the leg length, 4.67 kg, one XM430-W350 per
+//! joint) runs through the same harness from its own folder, no code change: it loads,
+//! stands, and its open-loop gait steps in place and walks slowly forward.
+#![cfg(feature = "mujoco")]
+
+use capture_step_core::JointId;
+use capture_step_sim::sim::Scenario;
+use capture_step_sim::{Robot, run_walk};
+use std::path::PathBuf;
+
+fn kid_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("robots")
+        .join("kid-size")
+}
+
+#[test]
+fn the_kid_size_robot_loads_and_adds_up() {
+    let robot = Robot::load(kid_dir()).expect("loads");
+    assert_eq!(robot.name, "kid-size");
+    assert_eq!(robot.joints.len(), 20);
+    for (joint, id) in robot.joints.iter().zip(JointId::ALL) {
+        assert_eq!(joint.id, id);
+        assert_eq!(joint.actuators.len(), 1, "{}", joint.mjcf_name);
+    }
+    assert_eq!(robot.model.nu(), 20);
+    let total: f64 = robot.model.body_mass().iter().sum();
+    assert!((total - 4.67).abs() < 1e-9, "total mass {total} kg");
+    // Its own chain, not the NimbRo's.
+    assert_eq!(robot.config.estimation.thigh_length, 0.17);
+    assert_eq!(robot.config.estimation.hip_width, 0.09);
+}
+
+#[test]
+fn it_stands_and_its_open_loop_gait_steps_and_walks() {
+    let stand = run_walk(kid_dir(), &Scenario::stand(5.0), 1).expect("runs");
+    assert!(!stand.summary.fell, "{:?}", stand.summary);
+    for command in [[0.0, 0.0, 0.0], [0.2, 0.0, 0.0]] {
+        let mut scenario = Scenario::walk(command, 20.0);
+        scenario.closed_loop = false;
+        let result = run_walk(kid_dir(), &scenario, 1).expect("runs");
+        let s = &result.summary;
+        assert!(!s.fell, "{command:?}: {s:?}");
+        assert!(s.step_frequency_hz > 2.0, "{command:?}: {s:?}");
+        // Forward faster than in place (both creep forward: the lean that keeps the
+        // compliant ankles upright).
+        if command[0] > 0.0 {
+            assert!(s.achieved.vx > 0.09, "{s:?}");
+        }
+    }
+}
