@@ -42,11 +42,13 @@
 //! chain the kinematics module already has.
 
 use crate::config_error::{ConfigError, check};
-use crate::estimation::kinematics::{KinematicModel, Mat3, Vec3, hip_position, tilt_rotation};
+use crate::estimation::kinematics::{
+    KinematicModel, axis, hip_position, rot_x, rot_y, rot_z, tilt_rotation,
+};
 use crate::joints::{JointArray, JointId, LegJoints, Side};
 use crate::math::{self, PI};
 use crate::motion::primitives::leg_phase;
-use core::ops::{Add, Sub};
+use nalgebra::{Rotation3, Vector3};
 
 /// Standard gravity, m/s².
 pub const GRAVITY: f32 = 9.806_65;
@@ -301,17 +303,17 @@ pub fn support_weight(side: Side, phase: f32, transfer: f32) -> f32 {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LegFrames {
     /// Hip joint point (yaw, roll and pitch axes meet here).
-    pub hip: Vec3,
+    pub hip: Vector3<f32>,
     /// Knee joint point.
-    pub knee: Vec3,
+    pub knee: Vector3<f32>,
     /// Ankle joint point (pitch and roll axes meet here).
-    pub ankle: Vec3,
+    pub ankle: Vector3<f32>,
     /// Sole centre.
-    pub sole: Vec3,
+    pub sole: Vector3<f32>,
     /// Axes in the order hip yaw, hip roll, hip pitch, knee, ankle pitch, ankle roll.
-    pub axes: [Vec3; 6],
+    pub axes: [Vector3<f32>; 6],
     /// The foot's orientation (foot frame → trunk frame).
-    pub foot_orientation: Mat3,
+    pub foot_orientation: Rotation3<f32>,
 }
 
 /// The joint points and axes of one leg at joint angles `leg` (the chain of
@@ -323,36 +325,36 @@ pub fn leg_frames(model: &KinematicModel, side: Side, leg: &LegJoints) -> LegFra
     let (s_shank, c_shank) = math::sin_cos(leg.hip_pitch + leg.knee);
     let foot_pitch = math::sin_cos(leg.hip_pitch + leg.knee + leg.ankle_pitch);
     let foot_roll = math::sin_cos(leg.ankle_roll);
-    let rot_yaw = Mat3::rot_z(yaw);
-    let yaw_roll = rot_yaw.mul(&Mat3::rot_x(roll));
+    let rot_yaw = rot_z(yaw);
+    let yaw_roll = rot_yaw * rot_x(roll);
     let hip = hip_position(model, side);
-    let hip_to_knee = Vec3::new(
+    let hip_to_knee = Vector3::new(
         -model.thigh_length * s_thigh,
         0.0,
         -model.thigh_length * c_thigh,
     );
-    let knee_to_ankle = Vec3::new(
+    let knee_to_ankle = Vector3::new(
         -model.shank_length * s_shank,
         0.0,
         -model.shank_length * c_shank,
     );
-    let knee = hip.add(yaw_roll.mul_vec(hip_to_knee));
-    let ankle = knee.add(yaw_roll.mul_vec(knee_to_ankle));
-    let foot_orientation = yaw_roll.mul(&Mat3::rot_y(foot_pitch).mul(&Mat3::rot_x(foot_roll)));
-    let sole = ankle.add(foot_orientation.mul_vec(Vec3::new(0.0, 0.0, -model.foot_height)));
-    let pitch_axis = yaw_roll.column(1);
+    let knee = hip + yaw_roll * hip_to_knee;
+    let ankle = knee + yaw_roll * knee_to_ankle;
+    let foot_orientation = yaw_roll * (rot_y(foot_pitch) * rot_x(foot_roll));
+    let sole = ankle + foot_orientation * Vector3::new(0.0, 0.0, -model.foot_height);
+    let pitch_axis = axis(&yaw_roll, 1);
     LegFrames {
         hip,
         knee,
         ankle,
         sole,
         axes: [
-            Vec3::new(0.0, 0.0, 1.0),
-            rot_yaw.column(0),
+            Vector3::new(0.0, 0.0, 1.0),
+            axis(&rot_yaw, 0),
             pitch_axis,
             pitch_axis,
             pitch_axis,
-            foot_orientation.column(0),
+            axis(&foot_orientation, 0),
         ],
         foot_orientation,
     }
@@ -360,21 +362,27 @@ pub fn leg_frames(model: &KinematicModel, side: Side, leg: &LegJoints) -> LegFra
 
 /// The point masses of one leg: (mass kg, position in the trunk frame m), in the order
 /// hip block, thigh, shank, foot.
-fn leg_masses(mass: &LumpedMassModel, frames: &LegFrames) -> [(f32, Vec3); 4] {
+fn leg_masses(mass: &LumpedMassModel, frames: &LegFrames) -> [(f32, Vector3<f32>); 4] {
     [
         (mass.hip_mass, frames.hip),
-        (mass.thigh_mass, frames.hip.add(frames.knee).scale(0.5)),
-        (mass.shank_mass, frames.knee.add(frames.ankle).scale(0.5)),
+        (mass.thigh_mass, (frames.hip + frames.knee) * 0.5),
+        (mass.shank_mass, (frames.knee + frames.ankle) * 0.5),
         (mass.foot_mass, frames.sole),
     ]
 }
 
 /// Σ mᵢ·(pᵢ − pivot) × g over `masses` (N·m, trunk frame), `gravity` the acceleration
 /// vector (m/s²).
-fn gravity_moment(masses: &[(f32, Vec3)], pivot: Vec3, gravity: Vec3) -> Vec3 {
-    masses.iter().fold(Vec3::ZERO, |sum, &(m, p)| {
-        sum.add(p.sub(pivot).cross(gravity.scale(m)))
-    })
+fn gravity_moment(
+    masses: &[(f32, Vector3<f32>)],
+    pivot: Vector3<f32>,
+    gravity: Vector3<f32>,
+) -> Vector3<f32> {
+    masses
+        .iter()
+        .fold(Vector3::new(0.0, 0.0, 0.0), |sum, &(m, p)| {
+            sum + (p - pivot).cross(&(gravity * m))
+        })
 }
 
 /// The static joint torques of both legs' joints (N·m, in [`LegJoints`]' field order,
@@ -395,13 +403,13 @@ pub fn leg_gravity_torques(
     let w_right = 1.0 - w_left;
     let gravity = match tilt {
         // The measured trunk tilt (roll, pitch): gravity in the trunk frame.
-        Some((roll, pitch)) => tilt_rotation(roll, pitch)
-            .transpose()
-            .mul_vec(Vec3::new(0.0, 0.0, -GRAVITY)),
+        Some((roll, pitch)) => {
+            tilt_rotation(roll, pitch).transpose() * Vector3::new(0.0, 0.0, -GRAVITY)
+        }
         // Gravity along the carrying foot's −z (its sole flat on level ground).
         None => {
             let carrier = if w_left >= w_right { &left } else { &right };
-            carrier.foot_orientation.column(2).scale(-GRAVITY)
+            axis(&carrier.foot_orientation, 2) * -GRAVITY
         }
     };
     let Position {
@@ -411,17 +419,17 @@ pub fn leg_gravity_torques(
     } = config.mass.upper_body_com;
     let upper = (
         config.mass.upper_body_mass,
-        Vec3::new(ux, uy, uz - model.hip_offset_below_trunk),
+        Vector3::new(ux, uy, uz - model.hip_offset_below_trunk),
     );
     let left_masses = leg_masses(&config.mass, &left);
     let right_masses = leg_masses(&config.mass, &right);
     let total_mass = config.mass.total_mass();
-    let weighted = |sum: Vec3, &(m, p): &(f32, Vec3)| sum.add(p.scale(m));
+    let weighted = |sum: Vector3<f32>, &(m, p): &(f32, Vector3<f32>)| sum + p * m;
     let com = left_masses
         .iter()
         .chain(right_masses.iter())
-        .fold(upper.1.scale(upper.0), weighted)
-        .scale(1.0 / total_mass);
+        .fold(upper.1 * upper.0, weighted)
+        * (1.0 / total_mass);
     [
         leg_torques(
             config,
@@ -451,17 +459,17 @@ pub fn leg_gravity_torques(
 fn leg_torques(
     config: &ActuationConfig,
     frames: &LegFrames,
-    masses: &[(f32, Vec3); 4],
+    masses: &[(f32, Vector3<f32>); 4],
     w: f32,
-    com: Vec3,
+    com: Vector3<f32>,
     total_mass: f32,
-    gravity: Vec3,
+    gravity: Vector3<f32>,
 ) -> [f32; 6] {
     // The CoM's projection along gravity onto this sole's plane (normal n).
-    let normal = frames.foot_orientation.column(2);
-    let down = normal.dot(gravity);
+    let normal = axis(&frames.foot_orientation, 2);
+    let down = normal.dot(&gravity);
     let ground = if down < -1.0e-3 {
-        com.add(gravity.scale(frames.sole.sub(com).dot(normal) / down))
+        com + gravity * ((frames.sole - com).dot(&normal) / down)
     } else {
         com
     };
@@ -469,20 +477,17 @@ fn leg_torques(
     // sole centre as its share falls (the two legs' CoPs average to the CoM for a stance
     // symmetric about it); a foot presses only through its sole, so the CoP stays
     // inside the sole rectangle (half-extents in the foot frame).
-    let cop = ground.add(frames.sole.sub(ground).scale(1.0 - w));
-    let local = frames
-        .foot_orientation
-        .transpose()
-        .mul_vec(cop.sub(frames.sole));
+    let cop = ground + (frames.sole - ground) * (1.0 - w);
+    let local = frames.foot_orientation.transpose() * (cop - frames.sole);
     let (half_length, half_width) = (config.mass.sole_half_length, config.mass.sole_half_width);
-    let local = Vec3::new(
+    let local = Vector3::new(
         math::clamp(local.x, -half_length, half_length),
         math::clamp(local.y, -half_width, half_width),
         0.0,
     );
-    let cop = frames.sole.add(frames.foot_orientation.mul_vec(local));
+    let cop = frames.sole + frames.foot_orientation * local;
     // The ground's reaction on this leg, w·M·g upward, at the CoP.
-    let reaction = gravity.scale(-w * total_mass);
+    let reaction = gravity * (-w * total_mass);
     // Pivot and the masses distal to it, per joint: hip yaw, roll, pitch (the hip
     // block sits on the hip point, so it adds nothing to the hip's moments), knee,
     // ankle pitch and roll.
@@ -496,7 +501,7 @@ fn leg_torques(
         frames.ankle,
     ];
     let hip_distal = [hip_block, thigh, shank, foot];
-    let distal: [&[(f32, Vec3)]; 6] = [
+    let distal: [&[(f32, Vector3<f32>)]; 6] = [
         &hip_distal,
         &hip_distal,
         &hip_distal,
@@ -510,11 +515,8 @@ fn leg_torques(
     {
         // Equilibrium of the distal part: servo torque + reaction moment + its weight's
         // moment = 0 about the joint.
-        let moment = cop
-            .sub(pivot)
-            .cross(reaction)
-            .add(gravity_moment(below, pivot, gravity));
-        *torque = -axis.dot(moment);
+        let moment = (cop - pivot).cross(&reaction) + gravity_moment(below, pivot, gravity);
+        *torque = -axis.dot(&moment);
     }
     torques
 }

@@ -56,6 +56,10 @@ pub mod motion;
 pub mod telemetry;
 pub mod types;
 
+/// The nalgebra this crate's geometry is made of (`Vector3<f32>`, `Rotation3<f32>`):
+/// the same version, so a user's vectors and rotations pass straight in.
+pub use nalgebra;
+
 pub use config::{Config, ControllerConfig, StepClock};
 pub use config_error::{ConfigError, ConfigErrorReason};
 pub use controller::Controller;

@@ -189,7 +189,9 @@ pub enum ImuReading {
         /// Trunk pitch, rad.
         pitch: f32,
     },
-    /// Raw inertial data.
+    /// Raw inertial data. The two vectors are plain arrays, so that `Sensors` keeps its
+    /// serde and defmt forms; an nalgebra `Vector3<f32>` converts with `.into()` both
+    /// ways (`gyro: v.into()`, `Vector3::from(gyro)`).
     Raw {
         /// Angular velocity of the trunk, rad/s, trunk frame (x, y, z).
         gyro: [f32; 3],

@@ -8,8 +8,9 @@ use capture_step_core::actuation::{
     ActuationConfig, GRAVITY, LegFrames, compensate, leg_frames, leg_gravity_torques,
     support_weight,
 };
-use capture_step_core::estimation::kinematics::{KinematicModel, Vec3, leg_forward_kinematics};
+use capture_step_core::estimation::kinematics::{KinematicModel, axis, leg_forward_kinematics};
 use capture_step_core::joints::{JointArray, JointId, Side, leg_joint_ids};
+use capture_step_core::nalgebra::Vector3;
 use proptest::prelude::*;
 
 /// μ = π/2: the left leg in mid-support (weight share 1), the right in mid-swing (0).
@@ -19,7 +20,7 @@ fn model() -> KinematicModel {
     Config::default().estimation.kinematic_model()
 }
 
-fn f64v(v: Vec3) -> [f64; 3] {
+fn f64v(v: Vector3<f32>) -> [f64; 3] {
     [f64::from(v.x), f64::from(v.y), f64::from(v.z)]
 }
 
@@ -33,8 +34,8 @@ fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 
 /// The lumped masses of one leg at its pose: (kg, position in the trunk frame).
 fn leg_points(cfg: &ActuationConfig, f: &LegFrames) -> Vec<(f64, [f64; 3])> {
-    let mid = |a: Vec3, b: Vec3| {
-        f64v(Vec3::new(
+    let mid = |a: Vector3<f32>, b: Vector3<f32>| {
+        f64v(Vector3::new(
             0.5 * (a.x + b.x),
             0.5 * (a.y + b.y),
             0.5 * (a.z + b.z),
@@ -61,7 +62,7 @@ fn energy_on_left_foot(
     let right = leg_frames(model, Side::Right, &q.leg(Side::Right));
     // "Up" in the trunk frame: the foot-frame direction against gravity, rotated out.
     let r = left.foot_orientation;
-    let col = |j: usize| f64v(r.column(j));
+    let col = |j: usize| f64v(axis(&r, j));
     let up = {
         let [gx, gy, gz] = gravity_in_foot;
         let (c0, c1, c2) = (col(0), col(1), col(2));
@@ -95,7 +96,7 @@ fn energy_on_left_foot(
 fn energy_of_right_leg(cfg: &ActuationConfig, model: &KinematicModel, q: &JointArray<f32>) -> f64 {
     let left = leg_frames(model, Side::Left, &q.leg(Side::Left));
     let right = leg_frames(model, Side::Right, &q.leg(Side::Right));
-    let up = f64v(left.foot_orientation.column(2));
+    let up = f64v(axis(&left.foot_orientation, 2));
     let g = f64::from(GRAVITY);
     leg_points(cfg, &right)
         .iter()
@@ -200,11 +201,11 @@ proptest! {
         // Gravity in the trunk frame, then in the left foot's frame at this pose.
         let g_trunk = capture_step_core::estimation::kinematics::tilt_rotation(roll, pitch)
             .transpose()
-            .mul_vec(Vec3::new(0.0, 0.0, -1.0));
+            * Vector3::new(0.0, 0.0, -1.0);
         let g_foot = leg_frames(&model, Side::Left, &q.leg(Side::Left))
             .foot_orientation
             .transpose()
-            .mul_vec(g_trunk);
+            * g_trunk;
         for (k, id) in leg_joint_ids(Side::Left).into_iter().enumerate() {
             let expected =
                 derivative(|q| energy_on_left_foot(&cfg, &model, q, f64v(g_foot)), &q, id);

@@ -28,12 +28,21 @@
 //! - Until the first good accelerometer sample the filter holds the upright attitude.
 //!
 //! Every flag clears on the first tick whose data is good again.
+//!
+//! # Geometry types
+//! The filter state (the up direction and the gyro bias) is nalgebra's `Vector3<f32>`.
+//! It stays a gravity direction, not a `UnitQuaternion`: roll and pitch are all this
+//! estimator reports (the yaw is unobservable from an accelerometer and never used), and
+//! a quaternion filter would add a fourth component, its own normalisation and the
+//! conversion back to angles on every tick of a Cortex-M4F. Normalisation multiplies by
+//! the reciprocal of the norm (see `normalised`), not nalgebra's per-component division;
+//! nalgebra's `norm` is libm's `sqrtf` of the squared norm (feature `libm-force`), as
+//! [`math::sqrt`] is.
 
 use super::config::{AttitudeConfig, AttitudeSource};
-use crate::estimation::kinematics::Vec3;
 use crate::math;
 use crate::types::ImuReading;
-use core::ops::{Add, Sub};
+use nalgebra::Vector3;
 
 /// Standard gravity, m/s², the unit of the accelerometer plausibility band.
 pub const STANDARD_GRAVITY: f32 = 9.806_65;
@@ -67,9 +76,11 @@ pub(crate) struct AttitudeEstimate {
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub(crate) struct AttitudeEstimator {
     /// Estimated "up" direction (−gravity), unit, trunk frame: the filter state.
-    up_in_trunk: Vec3,
+    #[cfg_attr(feature = "defmt", defmt(Debug2Format))]
+    up_in_trunk: Vector3<f32>,
     /// Estimated gyro bias, rad/s, trunk frame.
-    gyro_bias: Vec3,
+    #[cfg_attr(feature = "defmt", defmt(Debug2Format))]
+    gyro_bias: Vector3<f32>,
     /// Whether the filter has seen a good accelerometer sample.
     filter_initialised: bool,
     /// Last output roll, rad.
@@ -110,36 +121,41 @@ fn reading_bits(reading: &ImuReading) -> Option<[u32; 7]> {
 }
 
 /// Roll and pitch of the trunk from the up direction in the trunk frame.
-fn angles_from_up(up: Vec3) -> (f32, f32) {
+fn angles_from_up(up: Vector3<f32>) -> (f32, f32) {
     let roll = math::atan2(up.y, up.z);
     let pitch = math::atan2(-up.x, math::sqrt(up.y * up.y + up.z * up.z));
     (math::finite_or(roll, 0.0), math::finite_or(pitch, 0.0))
 }
 
 /// Normalised `v`, or `None` if its norm is not a usable positive finite number.
-fn normalised(v: Vec3) -> Option<(Vec3, f32)> {
+///
+/// Not nalgebra's `try_normalize`: that divides each component by the norm, this
+/// multiplies by its reciprocal (one division instead of three, and the rounding the
+/// golden trace was recorded with).
+fn normalised(v: Vector3<f32>) -> Option<(Vector3<f32>, f32)> {
     let n = v.norm();
     if n.is_finite() && n > 1e-6 {
-        Some((v.scale(1.0 / n), n))
+        Some((v * (1.0 / n), n))
     } else {
         None
     }
 }
 
-fn clamp_vec(v: Vec3, limit: f32) -> Vec3 {
-    Vec3::new(
-        math::clamp(v.x, -limit, limit),
-        math::clamp(v.y, -limit, limit),
-        math::clamp(v.z, -limit, limit),
-    )
+/// Whether every component of `v` is finite.
+fn all_finite(v: &Vector3<f32>) -> bool {
+    v.iter().all(|c| c.is_finite())
+}
+
+fn clamp_vec(v: Vector3<f32>, limit: f32) -> Vector3<f32> {
+    v.map(|c| math::clamp(c, -limit, limit))
 }
 
 impl AttitudeEstimator {
     /// Upright, uninitialised filter.
     pub const fn new() -> Self {
         AttitudeEstimator {
-            up_in_trunk: Vec3::new(0.0, 0.0, 1.0),
-            gyro_bias: Vec3::ZERO,
+            up_in_trunk: Vector3::new(0.0, 0.0, 1.0),
+            gyro_bias: Vector3::new(0.0, 0.0, 0.0),
             filter_initialised: false,
             roll: 0.0,
             pitch: 0.0,
@@ -156,7 +172,7 @@ impl AttitudeEstimator {
 
     /// Current gyro-bias estimate, rad/s, trunk frame.
     #[cfg(test)]
-    pub(crate) fn gyro_bias(&self) -> Vec3 {
+    pub(crate) fn gyro_bias(&self) -> Vector3<f32> {
         self.gyro_bias
     }
 
@@ -227,14 +243,11 @@ impl AttitudeEstimator {
         dt: Option<f32>,
         stale: bool,
     ) -> (bool, bool) {
-        let gyro = Vec3::new(gyro[0], gyro[1], gyro[2]);
-        let accel = Vec3::new(accel[0], accel[1], accel[2]);
+        let gyro = Vector3::from(gyro);
+        let accel = Vector3::from(accel);
         let lim = cfg.gyro_rate_limit;
-        let gyro_ok = gyro.is_finite()
-            && math::abs(gyro.x) <= lim
-            && math::abs(gyro.y) <= lim
-            && math::abs(gyro.z) <= lim;
-        let accel_dir = if accel.is_finite() {
+        let gyro_ok = all_finite(&gyro) && gyro.iter().all(|&c| math::abs(c) <= lim);
+        let accel_dir = if all_finite(&accel) {
             normalised(accel).and_then(|(dir, n)| {
                 let g = n / STANDARD_GRAVITY;
                 (g >= cfg.accel_norm_min_g && g <= cfg.accel_norm_max_g).then_some(dir)
@@ -263,29 +276,25 @@ impl AttitudeEstimator {
         // Mahony, predict-then-correct: v̂ = Rᵀe_z evolves as dv̂/dt = v̂ × ω (Ṙ = R[ω]×).
         // 1. Predict with the bias-corrected gyro (first-order step, renormalised).
         if gyro_ok {
-            let omega = gyro.sub(self.gyro_bias);
-            if let Some((up, _)) = normalised(
-                self.up_in_trunk
-                    .add(self.up_in_trunk.cross(omega).scale(dt)),
-            ) {
+            let omega = gyro - self.gyro_bias;
+            if let Some((up, _)) =
+                normalised(self.up_in_trunk + self.up_in_trunk.cross(&omega) * dt)
+            {
                 self.up_in_trunk = up;
             }
         }
         // 2. Correct toward the measured gravity direction: e = â × v̂ rotates v̂ toward
         //    â at rate k_P (k_P·dt capped at 1); the bias integrates ḃ = −k_I·e.
         if let Some(dir) = accel_dir {
-            let error = dir.cross(self.up_in_trunk);
+            let error = dir.cross(&self.up_in_trunk);
             let kp_dt = math::clamp(cfg.filter_proportional_gain * dt, 0.0, 1.0);
-            if let Some((up, _)) = normalised(
-                self.up_in_trunk
-                    .add(self.up_in_trunk.cross(error).scale(kp_dt)),
-            ) {
+            if let Some((up, _)) =
+                normalised(self.up_in_trunk + self.up_in_trunk.cross(&error) * kp_dt)
+            {
                 self.up_in_trunk = up;
             }
             if gyro_ok && cfg.filter_integral_gain > 0.0 {
-                let bias = self
-                    .gyro_bias
-                    .sub(error.scale(cfg.filter_integral_gain * dt));
+                let bias = self.gyro_bias - error * (cfg.filter_integral_gain * dt);
                 self.gyro_bias = clamp_vec(bias, cfg.gyro_bias_limit);
             }
         }
@@ -308,10 +317,7 @@ mod tests {
 
     /// Accelerometer reading of a trunk at rest with the given roll/pitch.
     fn accel_at(roll: f32, pitch: f32) -> [f32; 3] {
-        let up =
-            tilt_rotation(roll, pitch)
-                .transpose()
-                .mul_vec(Vec3::new(0.0, 0.0, STANDARD_GRAVITY));
+        let up = tilt_rotation(roll, pitch).transpose() * Vector3::new(0.0, 0.0, STANDARD_GRAVITY);
         [up.x, up.y, up.z]
     }
 

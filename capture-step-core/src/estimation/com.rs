@@ -24,9 +24,10 @@
 //! clears the history; the velocity is then 0 until two samples exist again.
 
 use super::config::MAX_VELOCITY_WINDOW;
-use crate::estimation::kinematics::{TiltedPose, Vec3};
+use crate::estimation::kinematics::TiltedPose;
 use crate::joints::Side;
 use crate::math;
+use nalgebra::Vector3;
 
 /// A horizontal frame in the ground plane of a tilted pose: origin and x-axis heading,
 /// expressed in the tilted frame `W` of [`crate::estimation::kinematics`].
@@ -66,7 +67,7 @@ impl FootstepFrame {
 
     /// Ground projection of tilted-frame point `p` in this frame, m.
     #[inline]
-    pub fn project(&self, p: Vec3) -> (f32, f32) {
+    pub fn project(&self, p: Vector3<f32>) -> (f32, f32) {
         self.to_local(p.x, p.y)
     }
 

@@ -21,178 +21,58 @@
 //!
 //! Cost: six `sin_cos` per leg (the three pitch joints are parallel, so the thigh, shank
 //! and foot directions use the cumulative pitch angles) and two for the tilt.
+//!
+//! # Geometry types
+//! Points and directions are nalgebra's `Vector3<f32>`, rotations its `Rotation3<f32>`
+//! (a rotation matrix: the chain multiplies rotations, and a product of matrices costs
+//! less than one of quaternions plus the conversions), so code that already speaks
+//! nalgebra (ROS bridges, simulators) passes them straight in and out;
+//! [`FootPose::isometry`] gives a foot's pose as an `IsometryMatrix3`. The elementary
+//! rotations [`rot_x`], [`rot_y`], [`rot_z`] are built from a precomputed `(sin, cos)`
+//! so that every angle still goes through the crate's own `f32` kernel
+//! [`math::sin_cos`]. nalgebra multiplies 3×3 matrices and matrix × vector in the same
+//! order as the hand-written code it replaced (`Σ_k a_ik·b_kj`, k = 0, 1, 2, left to
+//! right, no fused multiply-add; the one difference, a sum of all-zero products may now
+//! be −0 where it was +0, changed no bit of the golden trace), and its `norm` takes
+//! libm's `sqrtf`
+//! (feature `libm-force`), so the results are those of the hand-written code, bit for
+//! bit, on the host and on the Cortex-M. The cost per tick on the M4F is the same to
+//! within 0.1 % (the gate: no more than 5 % more), so no hand-written geometry
+//! was kept for speed.
 
 use super::config::EstimationConfig;
 use crate::joints::{JointArray, LegJoints, Side};
 use crate::math;
-use core::ops::{Add, Sub};
+use nalgebra::{IsometryMatrix3, Matrix3, Rotation3, Translation3, Vector3};
 
-/// A 3-vector of `f32` (units and frame given where it is used).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub struct Vec3 {
-    /// x component.
-    pub x: f32,
-    /// y component.
-    pub y: f32,
-    /// z component.
-    pub z: f32,
+/// Right-hand rotation about x from its `(sin, cos)`.
+///
+/// The rotations are built from a precomputed `(sin, cos)` pair, not from an angle:
+/// the pair comes from the crate's `f32` kernel [`math::sin_cos`], where nalgebra's
+/// `Rotation3::from_axis_angle` would call libm's `sinf` and `cosf` (evaluated in
+/// `f64`: about 1,200 Cortex-M4F instructions each). `Matrix3::new` takes the entries
+/// row by row.
+#[inline]
+pub const fn rot_x((s, c): (f32, f32)) -> Rotation3<f32> {
+    Rotation3::from_matrix_unchecked(Matrix3::new(1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c))
 }
 
-impl Vec3 {
-    /// The zero vector.
-    pub const ZERO: Vec3 = Vec3 {
-        x: 0.0,
-        y: 0.0,
-        z: 0.0,
-    };
-
-    /// A vector from its components.
-    #[inline]
-    pub const fn new(x: f32, y: f32, z: f32) -> Vec3 {
-        Vec3 { x, y, z }
-    }
-
-    /// Scaled by `k`.
-    #[inline]
-    pub fn scale(self, k: f32) -> Vec3 {
-        Vec3::new(self.x * k, self.y * k, self.z * k)
-    }
-
-    /// Dot product.
-    #[inline]
-    pub fn dot(self, o: Vec3) -> f32 {
-        self.x * o.x + self.y * o.y + self.z * o.z
-    }
-
-    /// Cross product `self × o`.
-    #[inline]
-    pub fn cross(self, o: Vec3) -> Vec3 {
-        Vec3::new(
-            self.y * o.z - self.z * o.y,
-            self.z * o.x - self.x * o.z,
-            self.x * o.y - self.y * o.x,
-        )
-    }
-
-    /// Euclidean length (via [`math::sqrt`]).
-    #[inline]
-    pub fn norm(self) -> f32 {
-        math::sqrt(self.dot(self))
-    }
-
-    /// Whether every component is finite.
-    #[inline]
-    pub fn is_finite(self) -> bool {
-        self.x.is_finite() && self.y.is_finite() && self.z.is_finite()
-    }
+/// Right-hand rotation about y from its `(sin, cos)` (see [`rot_x`]).
+#[inline]
+pub const fn rot_y((s, c): (f32, f32)) -> Rotation3<f32> {
+    Rotation3::from_matrix_unchecked(Matrix3::new(c, 0.0, s, 0.0, 1.0, 0.0, -s, 0.0, c))
 }
 
-impl core::ops::Add for Vec3 {
-    type Output = Vec3;
-    /// Component-wise sum.
-    #[inline]
-    fn add(self, o: Vec3) -> Vec3 {
-        Vec3::new(self.x + o.x, self.y + o.y, self.z + o.z)
-    }
+/// Right-hand rotation about z from its `(sin, cos)` (see [`rot_x`]).
+#[inline]
+pub const fn rot_z((s, c): (f32, f32)) -> Rotation3<f32> {
+    Rotation3::from_matrix_unchecked(Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0))
 }
 
-impl core::ops::Sub for Vec3 {
-    type Output = Vec3;
-    /// Component-wise difference `self − o`.
-    #[inline]
-    fn sub(self, o: Vec3) -> Vec3 {
-        Vec3::new(self.x - o.x, self.y - o.y, self.z - o.z)
-    }
-}
-
-/// A 3×3 matrix of `f32`, row-major: `m[row][column]`. Used for rotations only.
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub struct Mat3 {
-    /// Rows of the matrix.
-    pub m: [[f32; 3]; 3],
-}
-
-impl Mat3 {
-    /// The identity.
-    pub const IDENTITY: Mat3 = Mat3 {
-        m: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
-    };
-
-    /// Right-hand rotation about x from its `(sin, cos)`.
-    #[inline]
-    pub const fn rot_x((s, c): (f32, f32)) -> Mat3 {
-        Mat3 {
-            m: [[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]],
-        }
-    }
-
-    /// Right-hand rotation about y from its `(sin, cos)`.
-    #[inline]
-    pub const fn rot_y((s, c): (f32, f32)) -> Mat3 {
-        Mat3 {
-            m: [[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]],
-        }
-    }
-
-    /// Right-hand rotation about z from its `(sin, cos)`.
-    #[inline]
-    pub const fn rot_z((s, c): (f32, f32)) -> Mat3 {
-        Mat3 {
-            m: [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]],
-        }
-    }
-
-    /// Matrix product `self · o`.
-    pub fn mul(&self, o: &Mat3) -> Mat3 {
-        let a = &self.m;
-        let b = &o.m;
-        let mut r = [[0.0f32; 3]; 3];
-        for (row_r, row_a) in r.iter_mut().zip(a.iter()) {
-            for (j, cell) in row_r.iter_mut().enumerate() {
-                let mut acc = 0.0;
-                for (k, a_ik) in row_a.iter().enumerate() {
-                    if let Some(b_kj) = b.get(k).and_then(|row| row.get(j)) {
-                        acc += a_ik * b_kj;
-                    }
-                }
-                *cell = acc;
-            }
-        }
-        Mat3 { m: r }
-    }
-
-    /// Matrix–vector product `self · v`.
-    #[inline]
-    pub fn mul_vec(&self, v: Vec3) -> Vec3 {
-        let [r0, r1, r2] = self.m;
-        Vec3::new(
-            r0[0] * v.x + r0[1] * v.y + r0[2] * v.z,
-            r1[0] * v.x + r1[1] * v.y + r1[2] * v.z,
-            r2[0] * v.x + r2[1] * v.y + r2[2] * v.z,
-        )
-    }
-
-    /// The transpose (the inverse, for a rotation).
-    #[inline]
-    pub fn transpose(&self) -> Mat3 {
-        let [[a, b, c], [d, e, f], [g, h, i]] = self.m;
-        Mat3 {
-            m: [[a, d, g], [b, e, h], [c, f, i]],
-        }
-    }
-
-    /// Column `0`, `1` or `2` (any larger index gives column 2).
-    #[inline]
-    pub fn column(&self, j: usize) -> Vec3 {
-        let [r0, r1, r2] = self.m;
-        match j {
-            0 => Vec3::new(r0[0], r1[0], r2[0]),
-            1 => Vec3::new(r0[1], r1[1], r2[1]),
-            _ => Vec3::new(r0[2], r1[2], r2[2]),
-        }
-    }
+/// Column `j` (0, 1 or 2) of a rotation: the image of the `j`-th unit axis.
+#[inline]
+pub fn axis(rotation: &Rotation3<f32>, j: usize) -> Vector3<f32> {
+    rotation.matrix().column(j).into_owned()
 }
 
 /// The link dimensions of the generic kinematic chain (Fig. 4), metres.
@@ -233,9 +113,20 @@ impl EstimationConfig {
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct FootPose {
     /// Sole centre, m, trunk frame.
-    pub sole_position: Vec3,
+    #[cfg_attr(feature = "defmt", defmt(Debug2Format))]
+    pub sole_position: Vector3<f32>,
     /// Orientation: columns are the foot axes expressed in the trunk frame (foot → trunk).
-    pub orientation: Mat3,
+    #[cfg_attr(feature = "defmt", defmt(Debug2Format))]
+    pub orientation: Rotation3<f32>,
+}
+
+impl FootPose {
+    /// The foot frame → trunk frame transform (sole centre as the origin), for code
+    /// that works with nalgebra's rigid motions (`pose.isometry() * point`).
+    #[inline]
+    pub fn isometry(&self) -> IsometryMatrix3<f32> {
+        IsometryMatrix3::from_parts(Translation3::from(self.sole_position), self.orientation)
+    }
 }
 
 /// The kinematic model set in pose by the measured joint angles, trunk frame.
@@ -247,10 +138,12 @@ pub struct PosedModel {
     /// Right foot, trunk frame.
     pub right_foot: FootPose,
     /// Centre point between the two hip joints, m, trunk frame.
-    pub hip_midpoint: Vec3,
+    #[cfg_attr(feature = "defmt", defmt(Debug2Format))]
+    pub hip_midpoint: Vector3<f32>,
     /// The tracked fixed point ("CoM"): hip midpoint plus the configured CoM offset
     /// (x, y in the trunk frame), m, trunk frame.
-    pub com_reference: Vec3,
+    #[cfg_attr(feature = "defmt", defmt(Debug2Format))]
+    pub com_reference: Vector3<f32>,
 }
 
 impl PosedModel {
@@ -266,8 +159,8 @@ impl PosedModel {
 
 /// Hip joint position of `side` in the trunk frame: `(0, −λ·hip_width/2, −offset)`.
 #[inline]
-pub fn hip_position(model: &KinematicModel, side: Side) -> Vec3 {
-    Vec3::new(
+pub fn hip_position(model: &KinematicModel, side: Side) -> Vector3<f32> {
+    Vector3::new(
         0.0,
         -side.sign() * 0.5 * model.hip_width,
         -model.hip_offset_below_trunk,
@@ -288,21 +181,20 @@ pub fn leg_forward_kinematics(model: &KinematicModel, side: Side, leg: &LegJoint
     let foot_roll = math::sin_cos(leg.ankle_roll);
 
     // Rotation of the hip's yaw-roll frame, in which every pitch axis is the y axis.
-    let yaw_roll = Mat3::rot_z(yaw).mul(&Mat3::rot_x(roll));
+    let yaw_roll = rot_z(yaw) * rot_x(roll);
     // Hip → ankle in the yaw-roll frame: a link of length L at cumulative pitch p points
     // along Ry(p)·(0, 0, −L) = (−L sin p, 0, −L cos p).
-    let hip_to_ankle = Vec3::new(
+    let hip_to_ankle = Vector3::new(
         -(model.thigh_length * s_thigh + model.shank_length * s_shank),
         0.0,
         -(model.thigh_length * c_thigh + model.shank_length * c_shank),
     );
-    let foot_in_yaw_roll = Mat3::rot_y(foot_pitch).mul(&Mat3::rot_x(foot_roll));
-    let ankle_to_sole = foot_in_yaw_roll.mul_vec(Vec3::new(0.0, 0.0, -model.foot_height));
-    let sole_position =
-        hip_position(model, side).add(yaw_roll.mul_vec(hip_to_ankle.add(ankle_to_sole)));
+    let foot_in_yaw_roll = rot_y(foot_pitch) * rot_x(foot_roll);
+    let ankle_to_sole = foot_in_yaw_roll * Vector3::new(0.0, 0.0, -model.foot_height);
+    let sole_position = hip_position(model, side) + yaw_roll * (hip_to_ankle + ankle_to_sole);
     FootPose {
         sole_position,
-        orientation: yaw_roll.mul(&foot_in_yaw_roll),
+        orientation: yaw_roll * foot_in_yaw_roll,
     }
 }
 
@@ -316,8 +208,8 @@ pub fn pose_model(
 ) -> PosedModel {
     let left_foot = leg_forward_kinematics(model, Side::Left, &joint_angles.leg(Side::Left));
     let right_foot = leg_forward_kinematics(model, Side::Right, &joint_angles.leg(Side::Right));
-    let hip_midpoint = Vec3::new(0.0, 0.0, -model.hip_offset_below_trunk);
-    let com_reference = hip_midpoint.add(Vec3::new(com_offset.0, com_offset.1, 0.0));
+    let hip_midpoint = Vector3::new(0.0, 0.0, -model.hip_offset_below_trunk);
+    let com_reference = hip_midpoint + Vector3::new(com_offset.0, com_offset.1, 0.0);
     PosedModel {
         left_foot,
         right_foot,
@@ -330,8 +222,8 @@ pub fn pose_model(
 /// `Ry(pitch)·Rx(roll)` (Z-Y-X Euler angles with yaw 0). Positive roll lowers the
 /// right side (tilts to the right about +x); positive pitch tilts the trunk forward
 /// (nose down, about +y). Two `sin_cos` calls.
-pub fn tilt_rotation(roll: f32, pitch: f32) -> Mat3 {
-    Mat3::rot_y(math::sin_cos(pitch)).mul(&Mat3::rot_x(math::sin_cos(roll)))
+pub fn tilt_rotation(roll: f32, pitch: f32) -> Rotation3<f32> {
+    rot_y(math::sin_cos(pitch)) * rot_x(math::sin_cos(roll))
 }
 
 /// The tilted whole-body pose (paper, Section 5.1), in the tilted frame `W` whose
@@ -342,23 +234,29 @@ pub struct TiltedPose {
     /// The foot the model was rotated about (the support foot).
     pub pivot: Side,
     /// Left sole centre, m, tilted frame.
-    pub left_sole: Vec3,
+    #[cfg_attr(feature = "defmt", defmt(Debug2Format))]
+    pub left_sole: Vector3<f32>,
     /// Right sole centre, m, tilted frame.
-    pub right_sole: Vec3,
+    #[cfg_attr(feature = "defmt", defmt(Debug2Format))]
+    pub right_sole: Vector3<f32>,
     /// Left foot x axis (its forward direction), unit, tilted frame.
-    pub left_forward: Vec3,
+    #[cfg_attr(feature = "defmt", defmt(Debug2Format))]
+    pub left_forward: Vector3<f32>,
     /// Right foot x axis, unit, tilted frame.
-    pub right_forward: Vec3,
+    #[cfg_attr(feature = "defmt", defmt(Debug2Format))]
+    pub right_forward: Vector3<f32>,
     /// Hip midpoint, m, tilted frame.
-    pub hip_midpoint: Vec3,
+    #[cfg_attr(feature = "defmt", defmt(Debug2Format))]
+    pub hip_midpoint: Vector3<f32>,
     /// Tracked fixed point ("CoM": hip midpoint + offset), m, tilted frame.
-    pub com_reference: Vec3,
+    #[cfg_attr(feature = "defmt", defmt(Debug2Format))]
+    pub com_reference: Vector3<f32>,
 }
 
 impl TiltedPose {
     /// Sole centre of `side`, m, tilted frame.
     #[inline]
-    pub fn sole(&self, side: Side) -> Vec3 {
+    pub fn sole(&self, side: Side) -> Vector3<f32> {
         match side {
             Side::Left => self.left_sole,
             Side::Right => self.right_sole,
@@ -374,7 +272,7 @@ impl TiltedPose {
 
     /// Forward (x) axis of `side`'s foot, tilted frame.
     #[inline]
-    pub fn forward(&self, side: Side) -> Vec3 {
+    pub fn forward(&self, side: Side) -> Vector3<f32> {
         match side {
             Side::Left => self.left_forward,
             Side::Right => self.right_forward,
@@ -394,13 +292,13 @@ impl TiltedPose {
 pub fn tilt_about_support(posed: &PosedModel, roll: f32, pitch: f32, pivot: Side) -> TiltedPose {
     let tilt = tilt_rotation(roll, pitch);
     let origin = posed.foot(pivot).sole_position;
-    let place = |p: Vec3| tilt.mul_vec(p.sub(origin));
+    let place = |p: Vector3<f32>| tilt * (p - origin);
     TiltedPose {
         pivot,
         left_sole: place(posed.left_foot.sole_position),
         right_sole: place(posed.right_foot.sole_position),
-        left_forward: tilt.mul_vec(posed.left_foot.orientation.column(0)),
-        right_forward: tilt.mul_vec(posed.right_foot.orientation.column(0)),
+        left_forward: tilt * axis(&posed.left_foot.orientation, 0),
+        right_forward: tilt * axis(&posed.right_foot.orientation, 0),
         hip_midpoint: place(posed.hip_midpoint),
         com_reference: place(posed.com_reference),
     }
@@ -468,14 +366,36 @@ mod tests {
             hip_yaw: 0.3,
             ..Default::default()
         });
-        assert!(yawed.orientation.column(0).y > 0.25);
+        assert!(axis(&yawed.orientation, 0).y > 0.25);
         // Positive ankle pitch is a right-hand rotation about +y, so it tilts the toes
         // DOWN (foot x axis gains −z), as `crate::joints` documents.
         let toes = foot(LegJoints {
             ankle_pitch: 0.3,
             ..Default::default()
         });
-        assert!(toes.orientation.column(0).z < -0.25);
+        assert!(axis(&toes.orientation, 0).z < -0.25);
+    }
+
+    #[test]
+    fn foot_isometry_is_the_sole_position_and_orientation() {
+        let leg = LegJoints {
+            hip_yaw: 0.2,
+            hip_roll: -0.1,
+            hip_pitch: 0.3,
+            knee: 0.5,
+            ankle_pitch: -0.2,
+            ankle_roll: 0.05,
+        };
+        let foot = leg_forward_kinematics(&model(), Side::Left, &leg);
+        let iso = foot.isometry();
+        let sole = iso * nalgebra::Point3::origin();
+        assert_eq!(sole.coords, foot.sole_position);
+        assert_eq!(iso.rotation, foot.orientation);
+        // A point 1 cm ahead of the sole centre, in the foot frame, lies along the
+        // foot's forward axis.
+        let ahead = iso * nalgebra::Point3::new(0.01, 0.0, 0.0);
+        let along = (ahead.coords - foot.sole_position) * 100.0;
+        assert!((along - axis(&foot.orientation, 0)).norm() < 1e-5);
     }
 
     #[test]
@@ -520,7 +440,7 @@ mod tests {
             prop_assert!((s.z as f64 - sole[2]).abs() < 5e-6);
             for k in 0..3 {
                 for j in 0..3 {
-                    prop_assert!((fast.orientation.m[k][j] as f64 - rot[k][j]).abs() < 5e-6);
+                    prop_assert!((fast.orientation[(k, j)] as f64 - rot[k][j]).abs() < 5e-6);
                 }
             }
         }
@@ -538,12 +458,12 @@ mod tests {
             let t = tilt_about_support(&posed, roll, pitch, pivot);
             prop_assert!(t.sole(pivot).norm() < 1e-6);
             // Distances are preserved.
-            let d_model = posed.left_foot.sole_position.sub(posed.right_foot.sole_position).norm();
-            let d_tilted = t.left_sole.sub(t.right_sole).norm();
+            let d_model = (posed.left_foot.sole_position - posed.right_foot.sole_position).norm();
+            let d_tilted = (t.left_sole - t.right_sole).norm();
             prop_assert!((d_model - d_tilted).abs() < 1e-5);
             // The trunk's z axis in W has the measured roll/pitch: up_trunk = R^T e_z.
             let tilt = tilt_rotation(roll, pitch);
-            let up_in_trunk = tilt.transpose().mul_vec(Vec3::new(0.0, 0.0, 1.0));
+            let up_in_trunk = tilt.transpose() * Vector3::new(0.0, 0.0, 1.0);
             let roll_back = math::atan2(up_in_trunk.y, up_in_trunk.z);
             let pitch_back = math::atan2(-up_in_trunk.x, math::sqrt(up_in_trunk.y * up_in_trunk.y + up_in_trunk.z * up_in_trunk.z));
             prop_assert!((roll_back - roll).abs() < 1e-5 && (pitch_back - pitch).abs() < 1e-5);

@@ -1148,9 +1148,8 @@ mod tests {
             },
         );
         cfg.attitude.source = AttitudeSource::GyroAccelerometerFilter;
-        let up = kinematics::tilt_rotation(0.05, 0.1)
-            .transpose()
-            .mul_vec(kinematics::Vec3::new(0.0, 0.0, attitude::STANDARD_GRAVITY));
+        let up = kinematics::tilt_rotation(0.05, 0.1).transpose()
+            * nalgebra::Vector3::new(0.0, 0.0, attitude::STANDARD_GRAVITY);
         let mut est = StateEstimator::new(&cfg).unwrap();
         let mut e = want;
         for k in 0..50u32 {
