@@ -1,6 +1,6 @@
 //! The controller's configuration: every parameter, SI units, validated once.
 
-use crate::actuation::ActuationConfig;
+use crate::actuation::config::ActuationConfig;
 use crate::config_error::{ConfigError, check};
 use crate::estimation::config::EstimationConfig;
 use crate::footstep::config::FootstepConfig;
