@@ -1,6 +1,7 @@
 //! The second robot (`robots/kid-size`: half the leg length, 4.67 kg, one XM430-W350 per
 //! joint) runs through the same harness from its own folder, no code change: it loads,
-//! stands, and its open-loop gait steps in place and walks slowly forward.
+//! stands, its open-loop gait steps in place and walks slowly forward, and closed loop
+//! (on its tuned, not yet fitted, parameters) it walks forward, backward and sideways.
 #![cfg(feature = "mujoco")]
 
 use capture_step_core::JointId;
@@ -47,5 +48,17 @@ fn it_stands_and_its_open_loop_gait_steps_and_walks() {
         if command[0] > 0.0 {
             assert!(s.achieved.vx > 0.09, "{s:?}");
         }
+    }
+}
+
+#[test]
+fn closed_loop_it_walks_forward_backward_and_sideways() {
+    // Measured (README, "The second robot"): 4 of 4 seeds (3–6) survive 60 s at each of
+    // these commands; here seed 3, 20 s each.
+    for command in [[0.2, 0.0, 0.0], [-0.2, 0.0, 0.0], [0.0, 0.2, 0.0], [0.0, 0.0, -0.2]] {
+        let result = run_walk(kid_dir(), &Scenario::walk(command, 20.0), 3).expect("runs");
+        let s = &result.summary;
+        assert!(!s.fell, "{command:?}: {s:?}");
+        assert!(s.step_frequency_hz > 3.0, "{command:?}: {s:?}");
     }
 }
