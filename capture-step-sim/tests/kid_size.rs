@@ -55,7 +55,12 @@ fn it_stands_and_its_open_loop_gait_steps_and_walks() {
 fn closed_loop_it_walks_forward_backward_and_sideways() {
     // Measured (README, "The second robot"): 4 of 4 seeds (3–6) survive 60 s at each of
     // these commands; here seed 3, 20 s each.
-    for command in [[0.2, 0.0, 0.0], [-0.2, 0.0, 0.0], [0.0, 0.2, 0.0], [0.0, 0.0, -0.2]] {
+    for command in [
+        [0.2, 0.0, 0.0],
+        [-0.2, 0.0, 0.0],
+        [0.0, 0.2, 0.0],
+        [0.0, 0.0, -0.2],
+    ] {
         let result = run_walk(kid_dir(), &Scenario::walk(command, 20.0), 3).expect("runs");
         let s = &result.summary;
         assert!(!s.fell, "{command:?}: {s:?}");

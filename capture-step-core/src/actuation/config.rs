@@ -112,7 +112,7 @@ impl Default for LegStiffness {
 }
 
 impl LegStiffness {
-    /// The stiffnesses in the order of [`LegJoints`]' fields (hip yaw, hip roll, hip
+    /// The stiffnesses in the order of [`crate::joints::LegJoints`]' fields (hip yaw, hip roll, hip
     /// pitch, knee, ankle pitch, ankle roll).
     pub fn as_array(&self) -> [f32; 6] {
         [
