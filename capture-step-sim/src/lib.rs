@@ -18,6 +18,8 @@
 //! - [`schedule`]: command schedules (start, walk, turn, stop) and per-segment results.
 //! - [`analysis`]: commanded vs realised footsteps from a log.
 //! - [`plot`]: SVG plots of a run (top view, time traces, Fig. 5-style CoM).
+//! - [`push`]: force pulses at the trunk's CoM, the impulse sweep and random push
+//!   statistics (issue 11).
 //! - [`survey`]: seeds × commands on all cores (rayon), deterministic per seed.
 //! - [`tune`]: CMA-ES over gait parameters against falls and velocity error.
 //! - [`log`]: the per-tick CSV log (telemetry + ground truth).
@@ -39,6 +41,8 @@ pub mod error;
 pub mod log;
 #[cfg(feature = "mujoco")]
 pub mod plot;
+#[cfg(feature = "mujoco")]
+pub mod push;
 #[cfg(feature = "mujoco")]
 pub mod robot;
 #[cfg(feature = "mujoco")]

@@ -6,11 +6,20 @@
 //! capture-step-sim walk --schedule "1:0,0,0;5:0.3,0,0;12:0,0.3,0;19:0,0,0.3;26:stop" \
 //!     --duration 30 --plot out/sim/plots
 //! capture-step-sim survey --commands "0,0,0;0.3,0,0" --seeds 1..20 --duration 30
+//! capture-step-sim push --direction front --impulse 2 --phase 0 --after 5 --json out/push.json
+//! capture-step-sim sweep --phases 20 --json out/sim/sweep.json --plot out/sim/plots
+//! capture-step-sim push-stats --pushes 200 --impulse-range 0,10 --plot out/sim/plots
 //! capture-step-sim tune --generations 10 --out out/sim/tuned.toml
 //! ```
 use capture_step_sim::analysis::{FootstepError, footstep_error, footsteps};
 use capture_step_sim::log::write_csv;
-use capture_step_sim::plot::write_walk_plots;
+use capture_step_sim::plot::{
+    write_push_traces, write_stability_map, write_survival_plot, write_walk_plots,
+};
+use capture_step_sim::push::{
+    Provenance, Push, StatsSettings, SweepSettings, Trigger, push_run, push_stats, sweep,
+    sweep_summary,
+};
 use capture_step_sim::schedule::{Schedule, SegmentResult, segment_results};
 use capture_step_sim::sim::{Scenario, run_schedule};
 use capture_step_sim::survey::{parse_commands, parse_seeds, survey, table, thread_pool};
@@ -117,6 +126,151 @@ enum Cmd {
         #[arg(long)]
         quiet: bool,
     },
+    /// Walk at a command and push the trunk once (a force pulse at its CoM); report
+    /// the push, the CoM state at it, the fall and the recovery.
+    Push {
+        /// The robot folder (robot.xml, joints.toml, config.toml).
+        #[arg(long, default_value = "capture-step-sim/robots/nimbro-op2-class")]
+        robot: PathBuf,
+        /// The command V̌ as VX,VY,VYAW, each in [-1, 1].
+        #[arg(long, default_value = "0,0,0", value_parser = parse_command, allow_hyphen_values = true)]
+        command: [f32; 3],
+        /// Where the push points: front, back, left, right, or degrees counter-clockwise
+        /// from world +x (the robot starts facing +x).
+        #[arg(long, value_parser = parse_direction_arg, allow_hyphen_values = true)]
+        direction: f64,
+        /// Impulse, N·s (force = impulse / duration).
+        #[arg(long)]
+        impulse: f64,
+        /// Pulse duration, s.
+        #[arg(long, default_value_t = 0.1)]
+        duration: f64,
+        /// Push at this simulated time, s.
+        #[arg(long, conflicts_with = "phase", required_unless_present = "phase")]
+        at: Option<f64>,
+        /// Push when the gait phase (telemetry `phase`, rad in [-π, π]) crosses this.
+        #[arg(long, allow_hyphen_values = true)]
+        phase: Option<f64>,
+        /// With --phase: not before this time, s.
+        #[arg(long, default_value_t = 5.0, requires = "phase")]
+        after: f64,
+        /// Observation window after the push, s.
+        #[arg(long, default_value_t = capture_step_sim::push::OBSERVE)]
+        observe: f64,
+        /// Walk on the open-loop gait (capture steps off).
+        #[arg(long)]
+        open_loop: bool,
+        /// Seed of the sensor noise.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Write the result as JSON here.
+        #[arg(long)]
+        json: Option<PathBuf>,
+        /// Write the per-tick CSV log here.
+        #[arg(long)]
+        csv: Option<PathBuf>,
+        /// Write the walk plots of the pushed run into this folder.
+        #[arg(long)]
+        plot: Option<PathBuf>,
+        /// A partial config.toml applied on top of the robot's.
+        #[arg(long)]
+        overrides: Option<PathBuf>,
+    },
+    /// Per direction, the largest impulse survived at ≥ 90 % of N gait phases, open
+    /// loop and with capture steps (all cores, deterministic for a seed).
+    Sweep {
+        /// The robot folder (robot.xml, joints.toml, config.toml).
+        #[arg(long, default_value = "capture-step-sim/robots/nimbro-op2-class")]
+        robot: PathBuf,
+        /// The command V̌ as VX,VY,VYAW, each in [-1, 1].
+        #[arg(long, default_value = "0,0,0", value_parser = parse_command, allow_hyphen_values = true)]
+        command: [f32; 3],
+        /// Evenly spread gait phases per impulse.
+        #[arg(long, default_value_t = 20)]
+        phases: usize,
+        /// Pulse duration, s.
+        #[arg(long, default_value_t = 0.1)]
+        duration: f64,
+        /// Impulse step of the scan, N·s.
+        #[arg(long, default_value_t = 0.25)]
+        resolution: f64,
+        /// The scan stops here, N·s.
+        #[arg(long, default_value_t = 20.0)]
+        max_impulse: f64,
+        /// Pushes only after this time, s.
+        #[arg(long, default_value_t = 5.0)]
+        after: f64,
+        /// Observation window after each push, s.
+        #[arg(long, default_value_t = capture_step_sim::push::OBSERVE)]
+        observe: f64,
+        /// Fraction of the counted phases that must survive.
+        #[arg(long, default_value_t = 0.9)]
+        survival: f64,
+        /// Seed of the sensor noise.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Threads (0: one per core).
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+        /// Write the summary JSON here.
+        #[arg(long)]
+        json: Option<PathBuf>,
+        /// Write every level of every curve and the undisturbed runs as JSON here.
+        #[arg(long)]
+        details: Option<PathBuf>,
+        /// Write survival against impulse per direction (SVG) into this folder.
+        #[arg(long)]
+        plot: Option<PathBuf>,
+        /// A partial config.toml applied on top of the robot's.
+        #[arg(long)]
+        overrides: Option<PathBuf>,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// N random pushes (direction, phase, impulse), open loop and with capture steps;
+    /// falls counted; Fig. 12-style stability maps.
+    PushStats {
+        /// The robot folder (robot.xml, joints.toml, config.toml).
+        #[arg(long, default_value = "capture-step-sim/robots/nimbro-op2-class")]
+        robot: PathBuf,
+        /// The command V̌ as VX,VY,VYAW, each in [-1, 1].
+        #[arg(long, default_value = "0,0,0", value_parser = parse_command, allow_hyphen_values = true)]
+        command: [f32; 3],
+        /// Random pushes.
+        #[arg(long, default_value_t = 200)]
+        pushes: usize,
+        /// Impulse range MIN,MAX, N·s.
+        #[arg(long, default_value = "0,10", value_parser = parse_range)]
+        impulse_range: [f64; 2],
+        /// Pulse duration, s.
+        #[arg(long, default_value_t = 0.1)]
+        duration: f64,
+        /// Pushes only after this time, s.
+        #[arg(long, default_value_t = 5.0)]
+        after: f64,
+        /// Observation window after each push, s.
+        #[arg(long, default_value_t = capture_step_sim::push::OBSERVE)]
+        observe: f64,
+        /// Seed of the draws (push i uses noise seed SEED + i).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Threads (0: one per core).
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+        /// Write every push as JSON here.
+        #[arg(long)]
+        json: Option<PathBuf>,
+        /// Write the stability maps (SVG) into this folder.
+        #[arg(long)]
+        plot: Option<PathBuf>,
+        /// A partial config.toml applied on top of the robot's.
+        #[arg(long)]
+        overrides: Option<PathBuf>,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Search gait parameters with CMA-ES against falls and velocity error.
     Tune {
         /// The robot folder (robot.xml, joints.toml, config.toml).
@@ -193,6 +347,22 @@ fn parse_command(text: &str) -> Result<[f32; 3], String> {
     }
 }
 
+fn parse_direction_arg(text: &str) -> Result<f64, String> {
+    capture_step_sim::push::parse_direction(text)
+}
+
+fn parse_range(text: &str) -> Result<[f64; 2], String> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    let [a, b] = parts.as_slice() else {
+        return Err(format!("expected MIN,MAX (two numbers), got `{text}`"));
+    };
+    let num = |s: &str| {
+        s.parse::<f64>()
+            .map_err(|e| format!("`{s}` is not a number: {e}"))
+    };
+    Ok([num(a)?, num(b)?])
+}
+
 fn write(path: &PathBuf, text: &str) -> Result<(), SimError> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|source| SimError::Io {
@@ -230,6 +400,15 @@ struct WalkOutput<'a> {
     #[serde(skip_serializing_if = "Option::is_none")]
     segments: Option<Vec<SegmentResult>>,
     footstep_error: FootstepError,
+}
+
+/// The `push` JSON.
+#[derive(serde::Serialize)]
+struct PushOutput<'a> {
+    robot: &'a str,
+    command: [f32; 3],
+    #[serde(flatten)]
+    outcome: &'a capture_step_sim::push::PushOutcome,
 }
 
 fn run(cli: Cli) -> Result<(), SimError> {
@@ -382,6 +561,209 @@ fn run(cli: Cli) -> Result<(), SimError> {
             );
             if let Some(path) = &json {
                 write(path, &format!("{}\n", encode(&result)?))?;
+                eprintln!("wrote {}", path.display());
+            }
+            Ok(())
+        }
+        Cmd::Push {
+            robot,
+            command,
+            direction,
+            impulse,
+            duration,
+            at,
+            phase,
+            after,
+            observe,
+            open_loop,
+            seed,
+            json,
+            csv,
+            plot,
+            overrides,
+        } => {
+            let robot_dir = robot;
+            let robot = load_robot(&robot_dir, overrides.as_deref())?;
+            let trigger = match (at, phase) {
+                (Some(t), _) => Trigger::At(t),
+                (None, Some(phase)) => Trigger::Phase { phase, after },
+                (None, None) => {
+                    return Err(SimError::Scenario("give --at S or --phase RAD".into()));
+                }
+            };
+            let push = Push {
+                direction_deg: direction,
+                impulse,
+                duration,
+                trigger,
+                observe,
+            };
+            let (outcome, result) = push_run(&robot, command, !open_loop, &push, seed)?;
+            let line = encode(&PushOutput {
+                robot: &robot.name,
+                command,
+                outcome: &outcome,
+            })?;
+            if let Some(path) = &csv {
+                if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+                    std::fs::create_dir_all(dir).map_err(|source| SimError::Io {
+                        path: dir.to_path_buf(),
+                        source,
+                    })?;
+                }
+                write_csv(path, &result.log)?;
+                eprintln!("wrote {}", path.display());
+            }
+            if let Some(dir) = &plot {
+                let title = format!(
+                    "{}, push {:.2} N·s at {:.0}°, {}, seed {}",
+                    robot.name,
+                    impulse,
+                    direction,
+                    if open_loop {
+                        "open loop"
+                    } else {
+                        "closed loop"
+                    },
+                    seed
+                );
+                for path in write_walk_plots(
+                    dir,
+                    &result.log,
+                    &title,
+                    robot.config.footstep.pendulum_constant,
+                )? {
+                    eprintln!("wrote {}", path.display());
+                }
+                if let Some(applied) = &outcome.applied {
+                    let path = dir.join("push_traces.svg");
+                    write_push_traces(&path, &result.log, &title, applied)?;
+                    eprintln!("wrote {}", path.display());
+                }
+            }
+            if let Some(path) = &json {
+                write(path, &format!("{line}\n"))?;
+                eprintln!("wrote {}", path.display());
+            }
+            println!("{line}");
+            Ok(())
+        }
+        Cmd::Sweep {
+            robot,
+            command,
+            phases,
+            duration,
+            resolution,
+            max_impulse,
+            after,
+            observe,
+            survival,
+            seed,
+            threads,
+            json,
+            details,
+            plot,
+            overrides,
+            quiet,
+        } => {
+            let robot_dir = robot;
+            let robot = load_robot(&robot_dir, overrides.as_deref())?;
+            let settings = SweepSettings {
+                command,
+                phases,
+                duration,
+                resolution,
+                max_impulse,
+                after,
+                observe,
+                threshold: survival,
+                seed,
+            };
+            let pool = thread_pool(threads)?;
+            let wall = std::time::Instant::now();
+            let result = sweep(&robot, &settings, &pool, !quiet)?;
+            let wall = wall.elapsed().as_secs_f64();
+            let provenance = Provenance {
+                config: robot_dir.join("config.toml").display().to_string(),
+                overrides: overrides.as_ref().map(|p| p.display().to_string()),
+                fitted: false,
+            };
+            let summary = sweep_summary(&robot.name, &result, &provenance);
+            let line = serde_json::to_string_pretty(&summary)
+                .map_err(|e| SimError::Scenario(format!("cannot encode the result: {e}")))?;
+            println!("{line}");
+            println!(
+                "{} runs (undisturbed included) in {:.1} s wall on {} threads",
+                result.runs,
+                wall,
+                pool.current_num_threads()
+            );
+            if let Some(path) = &json {
+                write(path, &format!("{line}\n"))?;
+                eprintln!("wrote {}", path.display());
+            }
+            if let Some(path) = &details {
+                write(path, &format!("{}\n", encode(&result)?))?;
+                eprintln!("wrote {}", path.display());
+            }
+            if let Some(dir) = &plot {
+                let path = dir.join("survival.svg");
+                write_survival_plot(&path, &result, &robot.name)?;
+                eprintln!("wrote {}", path.display());
+            }
+            Ok(())
+        }
+        Cmd::PushStats {
+            robot,
+            command,
+            pushes,
+            impulse_range,
+            duration,
+            after,
+            observe,
+            seed,
+            threads,
+            json,
+            plot,
+            overrides,
+            quiet,
+        } => {
+            let robot = load_robot(&robot, overrides.as_deref())?;
+            let settings = StatsSettings {
+                command,
+                pushes,
+                impulse_range,
+                duration,
+                after,
+                observe,
+                seed,
+            };
+            let pool = thread_pool(threads)?;
+            let wall = std::time::Instant::now();
+            let result = push_stats(&robot, &settings, &pool, !quiet)?;
+            let wall = wall.elapsed().as_secs_f64();
+            for (name, c) in [
+                ("open loop", &result.open_loop),
+                ("capture steps", &result.capture_step),
+            ] {
+                println!(
+                    "{name}: {} falls in {} pushes ({} of them also fell undisturbed); {} recovered",
+                    c.falls, c.applied, c.falls_also_undisturbed, c.recovered
+                );
+            }
+            println!(
+                "{} pushes × 2 modes × (pushed, undisturbed) in {:.1} s wall on {} threads",
+                result.entries.len(),
+                wall,
+                pool.current_num_threads()
+            );
+            if let Some(path) = &json {
+                write(path, &format!("{}\n", encode(&result)?))?;
+                eprintln!("wrote {}", path.display());
+            }
+            if let Some(dir) = &plot {
+                let path = dir.join("stability_map.svg");
+                write_stability_map(&path, &result, &robot.name)?;
                 eprintln!("wrote {}", path.display());
             }
             Ok(())

@@ -194,6 +194,7 @@ fn panel(
     y_desc: &str,
     series: Vec<Series>,
     min_span: f64,
+    mark: Option<(f64, f64)>,
 ) -> PlotResult {
     let t = span(log.iter().map(|r| r.time), 1.0);
     let t = log.first().map_or(t.start, |r| r.time)..log.last().map_or(t.end, |r| r.time);
@@ -212,6 +213,12 @@ fn panel(
         .y_desc(y_desc)
         .light_line_style(WHITE.mix(0.0))
         .draw()?;
+    if let Some((t0, t1)) = mark {
+        chart.draw_series(std::iter::once(Rectangle::new(
+            [(t0, y.start), (t1, y.end)],
+            RED.mix(0.25).filled(),
+        )))?;
+    }
     if exchanges.len() < 400 {
         chart.draw_series(exchanges.iter().map(|&te| {
             PathElement::new(
@@ -300,7 +307,108 @@ fn time_traces(path: &Path, log: &[LogRow], title: &str) -> PlotResult {
         ),
     ];
     for (area, (desc, series, min_span)) in panels.iter().zip(rows) {
-        panel(area, log, &ex, desc, series, min_span)?;
+        panel(area, log, &ex, desc, series, min_span, None)?;
+    }
+    root.present()?;
+    Ok(())
+}
+
+/// Fig. 14-style traces through a push: from 1 s before it to the end of the run, the
+/// lateral and sagittal CoM (measured, filtered; support frame), the ZMP offset Z, the
+/// swing amplitude A and the true trunk tilt, with the pulse shaded red and the support
+/// exchanges state estimation reported as grey lines.
+pub fn write_push_traces(
+    path: &Path,
+    log: &[LogRow],
+    title: &str,
+    applied: &crate::push::AppliedPush,
+) -> Result<(), SimError> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|source| SimError::Io {
+            path: dir.to_path_buf(),
+            source,
+        })?;
+    }
+    let window: Vec<LogRow> = log
+        .iter()
+        .filter(|r| r.time >= applied.time_s - 1.0)
+        .copied()
+        .collect();
+    if window.len() < 2 {
+        return Err(SimError::Scenario(
+            "the run has fewer than two ticks around the push: nothing to plot".into(),
+        ));
+    }
+    push_traces(path, &window, title, applied).map_err(|e| plot_error(path, e))
+}
+
+fn push_traces(
+    path: &Path,
+    log: &[LogRow],
+    title: &str,
+    applied: &crate::push::AppliedPush,
+) -> PlotResult {
+    let root = SVGBackend::new(path, (1200, 1250)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let root = root.titled(
+        &format!("Through the push — {title} (red: the pulse; grey: support exchanges)"),
+        ("sans-serif", 18),
+    )?;
+    let panels = root.split_evenly((5, 1));
+    let ex = estimated_exchanges(log);
+    let f = |g: fn(&LogRow) -> f32| -> Box<dyn Fn(&LogRow) -> f64> {
+        Box::new(move |r| f64::from(g(r)))
+    };
+    let rows: [(&str, Vec<Series>, f64); 5] = [
+        (
+            "lateral CoM y (m, support frame)",
+            vec![
+                ("measured", BLUE, f(|r| r.telemetry.com_measured.y)),
+                ("filtered", RED, f(|r| r.telemetry.com_filtered.y)),
+            ],
+            0.1,
+        ),
+        (
+            "sagittal CoM x (m, support frame)",
+            vec![
+                ("measured", BLUE, f(|r| r.telemetry.com_measured.x)),
+                ("filtered", RED, f(|r| r.telemetry.com_filtered.x)),
+            ],
+            0.1,
+        ),
+        (
+            "ZMP offset Z (m, support frame)",
+            vec![
+                ("Z_x", BLUE, f(|r| r.telemetry.zmp.x)),
+                ("Z_y", RED, f(|r| r.telemetry.zmp.y)),
+            ],
+            0.02,
+        ),
+        (
+            "swing amplitude A (1)",
+            vec![
+                ("A_x", BLUE, f(|r| r.telemetry.amplitude.x)),
+                ("A_y", RED, f(|r| r.telemetry.amplitude.y)),
+                ("A_yaw", GREEN, f(|r| r.telemetry.amplitude.yaw)),
+            ],
+            0.5,
+        ),
+        (
+            "true trunk tilt (rad) and support (±1)",
+            vec![
+                ("tilt", DARK, Box::new(|r: &LogRow| r.truth.tilt)),
+                (
+                    "true support ×0.05 (+ right)",
+                    ORANGE,
+                    Box::new(|r: &LogRow| 0.05 * f64::from(r.truth.support)),
+                ),
+            ],
+            0.2,
+        ),
+    ];
+    let mark = Some((applied.time_s, applied.end_s));
+    for (area, (desc, series, min_span)) in panels.iter().zip(rows) {
+        panel(area, log, &ex, desc, series, min_span, mark)?;
     }
     root.present()?;
     Ok(())
@@ -404,6 +512,199 @@ fn com_lateral(path: &Path, log: &[LogRow], title: &str, c: f32) -> PlotResult {
         .background_style(WHITE.mix(0.85))
         .border_style(GREY)
         .draw()?;
+    root.present()?;
+    Ok(())
+}
+
+/// Fig. 12-style stability maps from random pushes: the CoM state at each push
+/// (ground truth relative to the support ankle, trunk heading frame), sagittal
+/// (x, ẋ) and lateral (y, ẏ), open loop and capture steps side by side; filled circles
+/// survived the window, crosses fell.
+pub fn write_stability_map(
+    path: &Path,
+    stats: &crate::push::Stats,
+    robot: &str,
+) -> Result<(), SimError> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|source| SimError::Io {
+            path: dir.to_path_buf(),
+            source,
+        })?;
+    }
+    stability_map(path, stats, robot).map_err(|e| plot_error(path, e))
+}
+
+type OutcomeOf = fn(&crate::push::StatsEntry) -> &crate::push::PushOutcome;
+
+fn stability_map(path: &Path, stats: &crate::push::Stats, robot: &str) -> PlotResult {
+    let root = SVGBackend::new(path, (1200, 1000)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let root = root.titled(
+        &format!(
+            "CoM state at the push (ground truth, support-ankle frame) — {robot}, {} random pushes, seed {}",
+            stats.entries.len(),
+            stats.settings.seed
+        ),
+        ("sans-serif", 18),
+    )?;
+    let areas = root.split_evenly((2, 2));
+    let modes: [(&str, OutcomeOf); 2] = [
+        ("open loop", |e| &e.open_loop),
+        ("capture steps", |e| &e.capture_step),
+    ];
+    for (row, axis) in ["sagittal", "lateral"].iter().enumerate() {
+        let pick = |c: &crate::push::CoM| {
+            if row == 0 { (c.x, c.vx) } else { (c.y, c.vy) }
+        };
+        let all: Vec<(f64, f64)> = stats
+            .entries
+            .iter()
+            .flat_map(|e| [&e.open_loop, &e.capture_step])
+            .filter_map(|o| o.applied.map(|a| pick(&a.com_truth)))
+            .collect();
+        let xr = span(all.iter().map(|p| p.0), 0.1);
+        let yr = span(all.iter().map(|p| p.1), 0.2);
+        for (col, (name, get)) in modes.iter().enumerate() {
+            let outcomes: Vec<&crate::push::PushOutcome> = stats.entries.iter().map(get).collect();
+            let applied = outcomes.iter().filter(|o| o.applied.is_some()).count();
+            let falls = outcomes.iter().filter(|o| o.fell_after_push).count();
+            let Some(area) = areas.get(row * 2 + col) else {
+                continue;
+            };
+            let mut chart = ChartBuilder::on(area)
+                .caption(
+                    format!("{axis}, {name}: {falls} falls in {applied} pushes"),
+                    ("sans-serif", 16),
+                )
+                .margin(10)
+                .x_label_area_size(36)
+                .y_label_area_size(56)
+                .build_cartesian_2d(xr.clone(), yr.clone())?;
+            let (xd, yd) = if row == 0 {
+                ("CoM x (m)", "CoM vx (m/s)")
+            } else {
+                ("CoM y (m)", "CoM vy (m/s)")
+            };
+            chart.configure_mesh().x_desc(xd).y_desc(yd).draw()?;
+            let points = |fell: bool| {
+                outcomes
+                    .iter()
+                    .filter(move |o| o.fell_after_push == fell)
+                    .filter_map(|o| o.applied.map(|a| pick(&a.com_truth)))
+                    .collect::<Vec<_>>()
+            };
+            chart
+                .draw_series(
+                    points(false)
+                        .into_iter()
+                        .map(|p| Circle::new(p, 3, GREEN.filled())),
+                )?
+                .label("survived")
+                .legend(|(x, y)| Circle::new((x + 10, y), 3, GREEN.filled()));
+            chart
+                .draw_series(
+                    points(true)
+                        .into_iter()
+                        .map(|p| Cross::new(p, 4, RED.stroke_width(2))),
+                )?
+                .label("fell")
+                .legend(|(x, y)| Cross::new((x + 10, y), 4, RED.stroke_width(2)));
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
+                .background_style(WHITE.mix(0.85))
+                .border_style(GREY)
+                .draw()?;
+        }
+    }
+    root.present()?;
+    Ok(())
+}
+
+fn threshold_text(t: Option<f64>) -> String {
+    t.map_or("– (undisturbed runs all fell)".to_string(), |v| {
+        format!("{v:.2} N·s")
+    })
+}
+
+/// Survival against impulse per direction from a sweep: the fraction of the counted
+/// phases that survived at each scanned level, open loop and capture steps, with the
+/// survival threshold as a grey line.
+pub fn write_survival_plot(
+    path: &Path,
+    sweep: &crate::push::Sweep,
+    robot: &str,
+) -> Result<(), SimError> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|source| SimError::Io {
+            path: dir.to_path_buf(),
+            source,
+        })?;
+    }
+    survival_plot(path, sweep, robot).map_err(|e| plot_error(path, e))
+}
+
+fn survival_plot(path: &Path, sweep: &crate::push::Sweep, robot: &str) -> PlotResult {
+    let root = SVGBackend::new(path, (1100, 900)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let s = &sweep.settings;
+    let root = root.titled(
+        &format!(
+            "Survival vs impulse — {robot}, command ({}, {}, {}), {} phases, seed {}",
+            s.command[0], s.command[1], s.command[2], s.phases, s.seed
+        ),
+        ("sans-serif", 18),
+    )?;
+    let areas = root.split_evenly((2, 2));
+    let max_i = sweep
+        .curves
+        .iter()
+        .flat_map(|(_, a, b)| a.levels.iter().chain(b.levels.iter()))
+        .map(|l| l.impulse_ns)
+        .fold(s.resolution, f64::max);
+    for ((name, open, closed), area) in sweep.curves.iter().zip(areas.iter()) {
+        let mut chart = ChartBuilder::on(area)
+            .caption(
+                format!(
+                    "push {name}: open loop {}, capture steps {}",
+                    threshold_text(open.threshold_ns),
+                    threshold_text(closed.threshold_ns)
+                ),
+                ("sans-serif", 16),
+            )
+            .margin(10)
+            .x_label_area_size(36)
+            .y_label_area_size(50)
+            .build_cartesian_2d(0.0..max_i * 1.05, 0.0..1.05)?;
+        chart
+            .configure_mesh()
+            .x_desc("impulse (N·s)")
+            .y_desc("fraction of phases survived")
+            .draw()?;
+        chart.draw_series(LineSeries::new(
+            [(0.0, s.threshold), (max_i * 1.05, s.threshold)],
+            GREY.stroke_width(1),
+        ))?;
+        for (curve, color, label) in [(open, ORANGE, "open loop"), (closed, BLUE, "capture steps")]
+        {
+            let pts: Vec<(f64, f64)> = curve
+                .levels
+                .iter()
+                .map(|l| (l.impulse_ns, l.fraction))
+                .collect();
+            chart
+                .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))?
+                .label(label)
+                .legend(legend_line(color, 2));
+            chart.draw_series(pts.into_iter().map(|p| Circle::new(p, 3, color.filled())))?;
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerLeft)
+            .background_style(WHITE.mix(0.85))
+            .border_style(GREY)
+            .draw()?;
+    }
     root.present()?;
     Ok(())
 }

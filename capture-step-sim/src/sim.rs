@@ -138,6 +138,9 @@ pub struct WalkResult {
     pub summary: WalkSummary,
     /// One row per control tick.
     pub log: Vec<LogRow>,
+    /// When and how the push of [`run_pushed`] was applied (`None`: no push asked, or
+    /// its trigger never came).
+    pub push: Option<crate::push::AppliedPush>,
 }
 
 /// Trunk tilt beyond which the robot counts as fallen, rad (45°).
@@ -176,9 +179,29 @@ pub fn run_schedule(
     scenario: &Scenario,
     schedule: Option<&Schedule>,
     seed: u64,
+    on_tick: impl FnMut(&mut MjData<Arc<MjModel>>, f64) -> Result<(), SimError>,
+) -> Result<WalkResult, SimError> {
+    run_pushed(robot, scenario, schedule, None, seed, on_tick)
+}
+
+/// Like [`run_schedule`], with an optional push: a force pulse at the trunk's centre of
+/// mass through MuJoCo's `xfrc_applied`, acting from the physics step of its trigger
+/// tick on for `push.duration`, then zeroed (see [`crate::push`]). Once the push has
+/// started, the run ends `push.observe` s later at the latest. A push of 0 N·s leaves
+/// the run bit-identical to no push (tested).
+pub fn run_pushed(
+    robot: &Robot,
+    scenario: &Scenario,
+    schedule: Option<&Schedule>,
+    push: Option<&crate::push::Push>,
+    seed: u64,
     mut on_tick: impl FnMut(&mut MjData<Arc<MjModel>>, f64) -> Result<(), SimError>,
 ) -> Result<WalkResult, SimError> {
     scenario.validate()?;
+    if let Some(p) = push {
+        p.validate()?;
+    }
+    let mut pulse = push.map(|p| crate::push::Pulse::new(p, timestep_of(robot)));
     let wall = Instant::now();
     let config = robot.config;
     let model = Arc::clone(&robot.model);
@@ -269,6 +292,15 @@ pub fn run_schedule(
                 fell_at = Some(time);
                 break;
             }
+            if let Some(p) = pulse.as_mut() {
+                if p.observation_over(time) {
+                    break;
+                }
+                p.on_tick(step, time, &controller.telemetry(), &state);
+            }
+        }
+        if let Some(p) = pulse.as_mut() {
+            p.apply(step, robot.trunk_body, &mut data);
         }
         while pending.front().is_some_and(|(due, _)| *due <= step) {
             if let Some((_, targets)) = pending.pop_front() {
@@ -305,7 +337,12 @@ pub fn run_schedule(
             seed,
         },
         log,
+        push: pulse.and_then(|p| p.applied()),
     })
+}
+
+fn timestep_of(robot: &Robot) -> f64 {
+    robot.model.ffi().opt.timestep
 }
 
 /// The controller's halt pose: the targets of a fresh controller's first tick on an

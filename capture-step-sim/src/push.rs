@@ -1,0 +1,936 @@
+//! Pushes (issue 11): a force pulse at the trunk's centre of mass while walking, whether
+//! the robot falls within the observation window after it, and whether and when it
+//! returns to the commanded walk.
+//!
+//! - The force is horizontal, in the **world** frame: `direction` is the angle from
+//!   world +x counter-clockwise (the robot starts facing +x, so `front` = 0°, `left` =
+//!   90°, `back` = 180°, `right` = 270°; it is where the push *points*). Its magnitude
+//!   is `impulse / duration`; MuJoCo applies `xfrc_applied` at the body's centre of mass
+//!   (`xipos`), so the pulse has no torque about the trunk's CoM. It acts on the physics
+//!   steps from the trigger tick's on for `round(duration / timestep)` steps and is
+//!   then zeroed.
+//! - Trigger: at a time (the first control tick at or after it), or at a gait phase
+//!   (the first tick at or after `after` s at which the controller's telemetry `phase`
+//!   crosses the value, in the wrapped sense on [−π, π]).
+//! - Fall: the simulator's own fall detection (trunk origin below half its start height
+//!   or trunk tilt > 45°) within `observe` s (5 by default) of the push's start.
+//! - Recovery ("returned to the commanded walk"): the first time `t` after the pulse's
+//!   end such that for every tick in [t, t + 1 s] the true trunk tilt is below
+//!   [`RECOVERY_TILT`] rad, and the mean over those ticks of footstep control's
+//!   amplitude A minus the (acceleration-limited) command V̌ is within
+//!   [`RECOVERY_AMPLITUDE`] in each component (a mean, because closed loop A alternates
+//!   by ±0.5–1 from step to step even unpushed). In open loop A = V̌, so there only the
+//!   tilt counts. `recovered_after_s` is `t` minus the push's
+//!   start; a run that falls, or has no such second left in the window, did not recover.
+
+use crate::error::SimError;
+use crate::log::LogRow;
+use crate::robot::Robot;
+use crate::schedule::Schedule;
+use crate::sim::{Scenario, TruthState, run_pushed};
+use crate::survey::progress_bar;
+use capture_step_core::Telemetry;
+use mujoco_rs::prelude::*;
+use rand::{Rng, SeedableRng};
+use rayon::prelude::*;
+use serde::Serialize;
+use std::sync::Arc;
+
+/// Trunk tilt below which a tick counts towards recovery, rad.
+pub const RECOVERY_TILT: f64 = 0.1;
+/// Largest |A − V̌| (each of x, y, yaw) at which a tick counts towards recovery.
+pub const RECOVERY_AMPLITUDE: f32 = 0.3;
+/// How long both must hold, s.
+pub const RECOVERY_HOLD: f64 = 1.0;
+/// The default observation window after a push, s.
+pub const OBSERVE: f64 = 5.0;
+/// How long a phase trigger waits for its crossing after `after`, s, before the run is
+/// simulated no further (a gait cycle takes about 0.8 s).
+pub const PHASE_WAIT: f64 = 2.0;
+
+/// When a push starts.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Trigger {
+    /// At the first control tick at or after this simulated time, s.
+    At(f64),
+    /// At the first tick at or after `after` s at which telemetry `phase` crosses
+    /// `phase` (rad, in [−π, π]).
+    Phase {
+        /// The gait phase, rad.
+        phase: f64,
+        /// Not before this time, s.
+        after: f64,
+    },
+}
+
+/// A push.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Push {
+    /// Where the force points, degrees counter-clockwise from world +x.
+    pub direction_deg: f64,
+    /// Impulse, N·s.
+    pub impulse: f64,
+    /// Duration of the pulse, s.
+    pub duration: f64,
+    /// When.
+    pub trigger: Trigger,
+    /// The observation window after the push's start, s (the run ends there).
+    pub observe: f64,
+}
+
+impl Push {
+    /// A push of `impulse` N·s towards `direction_deg`, 0.1 s long, observed for 5 s.
+    pub fn new(direction_deg: f64, impulse: f64, trigger: Trigger) -> Push {
+        Push {
+            direction_deg,
+            impulse,
+            duration: 0.1,
+            trigger,
+            observe: OBSERVE,
+        }
+    }
+
+    /// Checks the ranges; errors name the field.
+    pub fn validate(&self) -> Result<(), SimError> {
+        let bad = |field: &str, v: f64, what: &str| {
+            Err(SimError::Scenario(format!("push {field} = {v}: {what}")))
+        };
+        if !self.direction_deg.is_finite() {
+            return bad("direction", self.direction_deg, "must be finite");
+        }
+        if !(self.impulse.is_finite() && (0.0..=1000.0).contains(&self.impulse)) {
+            return bad("impulse", self.impulse, "must lie within [0, 1000] N·s");
+        }
+        if !(self.duration.is_finite() && (0.001..=10.0).contains(&self.duration)) {
+            return bad("duration", self.duration, "must lie within [0.001, 10] s");
+        }
+        if !(self.observe.is_finite() && (0.0..=3600.0).contains(&self.observe)) {
+            return bad("observe", self.observe, "must lie within [0, 3600] s");
+        }
+        match self.trigger {
+            Trigger::At(t) if !(t.is_finite() && (0.0..=3600.0).contains(&t)) => {
+                bad("at", t, "must lie within [0, 3600] s")
+            }
+            Trigger::Phase { phase, .. }
+                if !(phase.is_finite()
+                    && (-core::f64::consts::PI..=core::f64::consts::PI).contains(&phase)) =>
+            {
+                bad("phase", phase, "must lie within [-π, π] rad")
+            }
+            Trigger::Phase { after, .. }
+                if !(after.is_finite() && (0.0..=3600.0).contains(&after)) =>
+            {
+                bad("after", after, "must lie within [0, 3600] s")
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// The world-frame force during the pulse, N.
+    pub fn force(&self) -> [f64; 3] {
+        let f = self.impulse / self.duration;
+        let a = self.direction_deg.to_radians();
+        [f * libm::cos(a), f * libm::sin(a), 0.0]
+    }
+
+    /// The latest simulated time a run with this push needs, s.
+    pub fn run_duration(&self) -> f64 {
+        let start = match self.trigger {
+            Trigger::At(t) => t,
+            Trigger::Phase { after, .. } => after + PHASE_WAIT,
+        };
+        start + self.observe + 0.05
+    }
+}
+
+/// Parses a direction: `front`, `back`, `left`, `right` or degrees (counter-clockwise
+/// from world +x).
+pub fn parse_direction(text: &str) -> Result<f64, String> {
+    match text.trim().to_ascii_lowercase().as_str() {
+        "front" => Ok(0.0),
+        "left" => Ok(90.0),
+        "back" => Ok(180.0),
+        "right" => Ok(270.0),
+        other => match other.parse::<f64>() {
+            Ok(v) if v.is_finite() => Ok(v),
+            _ => Err(format!(
+                "`{text}` is neither front, back, left, right nor an angle in degrees"
+            )),
+        },
+    }
+}
+
+/// A CoM state: sagittal and lateral position (m) and velocity (m/s).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct CoM {
+    /// Sagittal position, m.
+    pub x: f64,
+    /// Sagittal velocity, m/s.
+    pub vx: f64,
+    /// Lateral position, m.
+    pub y: f64,
+    /// Lateral velocity, m/s.
+    pub vy: f64,
+}
+
+/// How a push was applied, recorded at its trigger tick.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct AppliedPush {
+    /// Simulated time of the pulse's start, s.
+    pub time_s: f64,
+    /// Its end (the force zeroed), s.
+    pub end_s: f64,
+    /// The world-frame force, N.
+    pub force_n: [f64; 3],
+    /// Telemetry `phase` at the trigger tick, rad.
+    pub phase: f64,
+    /// State estimation's support foot then: +1 right, −1 left.
+    pub support: f32,
+    /// The true support foot then (ground-truth foot heights, 5 mm hysteresis): +1
+    /// right, −1 left. Near an exchange it can differ from `support` (state
+    /// estimation sees the exchange 40–60 ms late).
+    pub support_truth: f32,
+    /// The controller's CoM state then (telemetry `com_measured`, support-foot frame).
+    pub com_telemetry: CoM,
+    /// Ground truth then: the whole-body CoM relative to the true support foot's
+    /// (`support_truth`) ankle, position and velocity in the trunk's heading frame.
+    pub com_truth: CoM,
+}
+
+/// The push state machine inside the step loop.
+pub(crate) struct Pulse {
+    push: Push,
+    steps: u64,
+    timestep: f64,
+    last_phase: Option<f64>,
+    start: Option<(u64, AppliedPush)>,
+    zeroed: bool,
+}
+
+fn wrap(a: f64) -> f64 {
+    let mut a = a;
+    while a > core::f64::consts::PI {
+        a -= core::f64::consts::TAU;
+    }
+    while a <= -core::f64::consts::PI {
+        a += core::f64::consts::TAU;
+    }
+    a
+}
+
+impl Pulse {
+    pub(crate) fn new(push: &Push, timestep: f64) -> Pulse {
+        Pulse {
+            push: *push,
+            steps: (libm::round(push.duration / timestep) as u64).max(1),
+            timestep,
+            last_phase: None,
+            start: None,
+            zeroed: false,
+        }
+    }
+
+    /// Whether the observation window after the push is over at `time`.
+    pub(crate) fn observation_over(&self, time: f64) -> bool {
+        self.start
+            .as_ref()
+            .is_some_and(|(_, a)| time >= a.time_s + self.push.observe - 1e-9)
+    }
+
+    /// After a control tick at physics step `step`: starts the pulse if its trigger came.
+    pub(crate) fn on_tick(
+        &mut self,
+        step: u64,
+        time: f64,
+        telemetry: &Telemetry,
+        truth: &TruthState,
+    ) {
+        let phase = f64::from(telemetry.phase);
+        let last = self.last_phase.replace(phase);
+        if self.start.is_some() {
+            return;
+        }
+        let fire = match self.push.trigger {
+            Trigger::At(t) => time >= t - 1e-9,
+            Trigger::Phase {
+                phase: target,
+                after,
+            } => {
+                time >= after - 1e-9
+                    && last.is_some_and(|prev| {
+                        let d = wrap(phase - prev);
+                        let to = wrap(target - prev);
+                        d > 0.0 && to > 0.0 && to <= d
+                    })
+            }
+        };
+        if !fire {
+            return;
+        }
+        let timestep = self.timestep;
+        let m = telemetry.com_measured;
+        let right = truth.support > 0.0;
+        let foot = truth.foot_xy[usize::from(right)];
+        let (s, c) = (libm::sin(truth.trunk_rpy[2]), libm::cos(truth.trunk_rpy[2]));
+        let (dx, dy) = (truth.com[0] - foot[0], truth.com[1] - foot[1]);
+        let (vx, vy) = (truth.com_velocity[0], truth.com_velocity[1]);
+        self.start = Some((
+            step,
+            AppliedPush {
+                time_s: time,
+                end_s: time + self.steps as f64 * timestep,
+                force_n: self.push.force(),
+                phase,
+                support: telemetry.support.sign(),
+                support_truth: truth.support,
+                com_telemetry: CoM {
+                    x: f64::from(m.x),
+                    vx: f64::from(m.vx),
+                    y: f64::from(m.y),
+                    vy: f64::from(m.vy),
+                },
+                com_truth: CoM {
+                    x: c * dx + s * dy,
+                    vx: c * vx + s * vy,
+                    y: -s * dx + c * dy,
+                    vy: -s * vx + c * vy,
+                },
+            },
+        ));
+    }
+
+    /// Before physics step `step`: the force on `body` during the pulse, zero once after.
+    pub(crate) fn apply(&mut self, step: u64, body: usize, data: &mut MjData<Arc<MjModel>>) {
+        let Some((first, _)) = self.start else {
+            return;
+        };
+        if step >= first && step < first + self.steps {
+            let f = self.push.force();
+            if let Some(slot) = data.xfrc_applied_mut().get_mut(body) {
+                *slot = [f[0], f[1], f[2], 0.0, 0.0, 0.0];
+            }
+        } else if step >= first + self.steps && !self.zeroed {
+            self.zeroed = true;
+            if let Some(slot) = data.xfrc_applied_mut().get_mut(body) {
+                *slot = [0.0; 6];
+            }
+        }
+    }
+
+    pub(crate) fn applied(&self) -> Option<AppliedPush> {
+        self.start.map(|(_, a)| a)
+    }
+}
+
+/// The result of one pushed run.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PushOutcome {
+    /// The push asked for.
+    pub push: Push,
+    /// Capture steps on.
+    pub closed_loop: bool,
+    /// The seed of the sensor noise.
+    pub seed: u64,
+    /// How it was applied (`null`: its trigger never came, e.g. the robot fell first).
+    pub applied: Option<AppliedPush>,
+    /// The robot fell during the run (before or after the push).
+    pub fell: bool,
+    /// When, s.
+    pub fell_at_s: Option<f64>,
+    /// It fell before the push started (so the push never came).
+    pub fell_before_push: bool,
+    /// It fell within the observation window after the push's start.
+    pub fell_after_push: bool,
+    /// Seconds from the push's start to the fall.
+    pub fall_after_s: Option<f64>,
+    /// It returned to the commanded walk (see the module's definition).
+    pub recovered: bool,
+    /// Seconds from the push's start to the start of the recovered second.
+    pub recovered_after_s: Option<f64>,
+}
+
+/// The first time after the pulse from which the walk is back for [`RECOVERY_HOLD`] s
+/// (every tick's true tilt below [`RECOVERY_TILT`], and the window's mean of A − V̌
+/// within [`RECOVERY_AMPLITUDE`] in each component), as seconds after the push's start.
+pub fn recovery_time(log: &[LogRow], applied: &AppliedPush) -> Option<f64> {
+    let rows: Vec<&LogRow> = log
+        .iter()
+        .filter(|r| r.time >= applied.end_s - 1e-9)
+        .collect();
+    for (i, first) in rows.iter().enumerate() {
+        let window: Vec<&&LogRow> = rows[i..]
+            .iter()
+            .take_while(|r| r.time <= first.time + RECOVERY_HOLD + 1e-9)
+            .collect();
+        let Some(last) = window.last() else { break };
+        if last.time - first.time < RECOVERY_HOLD - 1e-9 {
+            break;
+        }
+        if window.iter().any(|r| r.truth.tilt >= RECOVERY_TILT) {
+            continue;
+        }
+        let n = window.len() as f32;
+        let mean = |f: fn(&LogRow) -> f32| window.iter().map(|r| f(r)).sum::<f32>() / n;
+        let dx = mean(|r| r.telemetry.amplitude.x - r.telemetry.command.x);
+        let dy = mean(|r| r.telemetry.amplitude.y - r.telemetry.command.y);
+        let dyaw = mean(|r| r.telemetry.amplitude.yaw - r.telemetry.command.yaw);
+        if [dx, dy, dyaw].iter().all(|d| d.abs() <= RECOVERY_AMPLITUDE) {
+            return Some(first.time - applied.time_s);
+        }
+    }
+    None
+}
+
+/// Walks at `command` (after the simulator's 1 s of standing) and applies `push`.
+pub fn push_run(
+    robot: &Robot,
+    command: [f32; 3],
+    closed_loop: bool,
+    push: &Push,
+    seed: u64,
+) -> Result<(PushOutcome, crate::sim::WalkResult), SimError> {
+    push.validate()?;
+    let mut scenario = Scenario::walk(command, push.run_duration());
+    scenario.closed_loop = closed_loop;
+    let schedule = Schedule::single(scenario.stand_time, command);
+    let result = run_pushed(
+        robot,
+        &scenario,
+        Some(&schedule),
+        Some(push),
+        seed,
+        |_, _| Ok(()),
+    )?;
+    let applied = result.push;
+    let fell_at = result.summary.fell_at_s;
+    let fell_after_push = match (applied, fell_at) {
+        (Some(a), Some(t)) => t >= a.time_s && t <= a.time_s + push.observe + 1e-9,
+        _ => false,
+    };
+    let recovered_after_s = match applied {
+        Some(a) if fell_at.is_none() => recovery_time(&result.log, &a),
+        _ => None,
+    };
+    let outcome = PushOutcome {
+        push: *push,
+        closed_loop,
+        seed,
+        applied,
+        fell: fell_at.is_some(),
+        fell_at_s: fell_at,
+        fell_before_push: fell_at.is_some() && applied.is_none_or(|a| fell_at < Some(a.time_s)),
+        fell_after_push,
+        fall_after_s: match (applied, fell_at) {
+            (Some(a), Some(t)) if fell_after_push => Some(t - a.time_s),
+            _ => None,
+        },
+        recovered: recovered_after_s.is_some(),
+        recovered_after_s,
+    };
+    Ok((outcome, result))
+}
+
+/// The four named directions, in the JSON's order: (name, degrees).
+pub const DIRECTIONS: [(&str, f64); 4] = [
+    ("front", 0.0),
+    ("back", 180.0),
+    ("left", 90.0),
+    ("right", 270.0),
+];
+
+/// What a sweep runs.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SweepSettings {
+    /// The command V̌.
+    pub command: [f32; 3],
+    /// Evenly spread gait phases per impulse: −π + 2πk/N, k = 0…N−1.
+    pub phases: usize,
+    /// Pulse duration, s.
+    pub duration: f64,
+    /// Impulse step of the search, N·s.
+    pub resolution: f64,
+    /// The search stops here, N·s.
+    pub max_impulse: f64,
+    /// Pushes only after this time, s (the gait's start-up).
+    pub after: f64,
+    /// Observation window, s.
+    pub observe: f64,
+    /// A level passes if at least this fraction of the counted phases survive.
+    pub threshold: f64,
+    /// Seed of the sensor noise (the same for every run).
+    pub seed: u64,
+}
+
+/// One impulse level of one direction and loop mode.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SweepLevel {
+    /// Impulse, N·s.
+    pub impulse_ns: f64,
+    /// Counted phases (those whose undisturbed run survived the window).
+    pub counted: usize,
+    /// Counted phases that survived the push.
+    pub survived: usize,
+    /// survived / counted.
+    pub fraction: f64,
+}
+
+/// One direction × loop mode of a sweep.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SweepCurve {
+    /// The largest impulse of the scan below which every level passed, N·s (0 if the
+    /// first level failed; `None` if no phase could be counted: every undisturbed run
+    /// fell).
+    pub threshold_ns: Option<f64>,
+    /// The levels scanned, in order.
+    pub levels: Vec<SweepLevel>,
+}
+
+/// The undisturbed runs of one loop mode (impulse 0 at each phase).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Baseline {
+    /// Phases whose undisturbed run reached its trigger and survived the window.
+    pub survived: usize,
+    /// Phases.
+    pub phases: usize,
+    /// Per phase, whether it survived.
+    pub per_phase: Vec<bool>,
+}
+
+/// A whole sweep (the detail behind the `--json` summary).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Sweep {
+    /// What was run.
+    pub settings: SweepSettings,
+    /// Undisturbed survival, open loop.
+    pub baseline_open_loop: Baseline,
+    /// Undisturbed survival, capture steps.
+    pub baseline_capture_step: Baseline,
+    /// Per direction (in [`DIRECTIONS`] order): open loop, capture steps.
+    pub curves: Vec<(String, SweepCurve, SweepCurve)>,
+    /// Runs simulated (the undisturbed ones included).
+    pub runs: usize,
+}
+
+fn phase_of(k: usize, n: usize) -> f64 {
+    -core::f64::consts::PI + core::f64::consts::TAU * k as f64 / n as f64
+}
+
+fn check_settings(s: &SweepSettings) -> Result<(), SimError> {
+    let bad = |m: String| Err(SimError::Scenario(m));
+    if !(1..=1000).contains(&s.phases) {
+        return bad(format!(
+            "--phases = {}: must lie within [1, 1000]",
+            s.phases
+        ));
+    }
+    if !(s.resolution.is_finite() && s.resolution > 0.0) {
+        return bad(format!("--resolution = {}: must be positive", s.resolution));
+    }
+    if !(s.max_impulse.is_finite() && s.max_impulse >= s.resolution && s.max_impulse <= 1000.0) {
+        return bad(format!(
+            "--max-impulse = {}: must lie within [--resolution, 1000] N·s",
+            s.max_impulse
+        ));
+    }
+    if !(s.threshold.is_finite() && s.threshold > 0.0 && s.threshold <= 1.0) {
+        return bad(format!(
+            "threshold = {}: must lie within (0, 1]",
+            s.threshold
+        ));
+    }
+    Push {
+        direction_deg: 0.0,
+        impulse: 0.0,
+        duration: s.duration,
+        trigger: Trigger::Phase {
+            phase: 0.0,
+            after: s.after,
+        },
+        observe: s.observe,
+    }
+    .validate()
+}
+
+/// The sweep: per direction and loop mode, impulses `resolution, 2·resolution, …` are
+/// scanned upwards at every phase until a level fails (fewer than `threshold` of the
+/// counted phases survive) or `max_impulse` is reached; the threshold is the last level
+/// before the first failing one (survival need not be monotonic in the impulse, so this
+/// is the largest impulse *below which every scanned level passed*; the levels are all
+/// reported). A phase whose undisturbed run (impulse 0, same seed) falls within the
+/// window is not counted at any level. Runs of a level go in parallel on `pool`; each
+/// depends only on its push and the seed, so the result is the same on any number of
+/// threads.
+pub fn sweep(
+    robot: &Robot,
+    settings: &SweepSettings,
+    pool: &rayon::ThreadPool,
+    show_progress: bool,
+) -> Result<Sweep, SimError> {
+    check_settings(settings)?;
+    let n = settings.phases;
+    let push_at = |dir: f64, impulse: f64, k: usize| Push {
+        direction_deg: dir,
+        impulse,
+        duration: settings.duration,
+        trigger: Trigger::Phase {
+            phase: phase_of(k, n),
+            after: settings.after,
+        },
+        observe: settings.observe,
+    };
+    let levels = libm::floor(settings.max_impulse / settings.resolution + 1e-9) as u64;
+    let bar = progress_bar(
+        (2 * n as u64) * (1 + 4 * levels),
+        show_progress,
+        "push sweep",
+    );
+    let run_jobs = |jobs: &[(bool, f64, f64, usize)]| -> Result<Vec<bool>, SimError> {
+        pool.install(|| {
+            jobs.par_iter()
+                .map(|(closed, dir, impulse, k)| {
+                    let r = push_run(
+                        robot,
+                        settings.command,
+                        *closed,
+                        &push_at(*dir, *impulse, *k),
+                        settings.seed,
+                    )
+                    // Survived: the push came (a phase trigger may never come if the
+                    // gait stops) and the robot did not fall.
+                    .map(|(o, _)| o.applied.is_some() && !o.fell);
+                    bar.inc(1);
+                    r
+                })
+                .collect()
+        })
+    };
+    // Undisturbed: impulse 0 at each phase, both modes.
+    let base_jobs: Vec<(bool, f64, f64, usize)> = [false, true]
+        .iter()
+        .flat_map(|c| (0..n).map(move |k| (*c, 0.0, 0.0, k)))
+        .collect();
+    let base = run_jobs(&base_jobs)?;
+    let baseline = |closed: bool| {
+        let per_phase: Vec<bool> = base_jobs
+            .iter()
+            .zip(&base)
+            .filter(|((c, ..), _)| *c == closed)
+            .map(|(_, ok)| *ok)
+            .collect();
+        Baseline {
+            survived: per_phase.iter().filter(|b| **b).count(),
+            phases: n,
+            per_phase,
+        }
+    };
+    let (base_open, base_closed) = (baseline(false), baseline(true));
+    // Curves: index = direction * 2 + closed.
+    let mut curves: Vec<SweepCurve> = (0..8)
+        .map(|_| SweepCurve {
+            threshold_ns: None,
+            levels: Vec::new(),
+        })
+        .collect();
+    let mut active: Vec<bool> = vec![true; 8];
+    let mut runs = base_jobs.len();
+    for level in 1..=levels {
+        let impulse = level as f64 * settings.resolution;
+        let mut jobs = Vec::new();
+        let mut owners = Vec::new();
+        for (ci, on) in active.iter().enumerate() {
+            if !on {
+                continue;
+            }
+            let (dir, closed) = (DIRECTIONS[ci / 2].1, ci % 2 == 1);
+            let b = if closed { &base_closed } else { &base_open };
+            for k in (0..n).filter(|k| b.per_phase[*k]) {
+                jobs.push((closed, dir, impulse, k));
+                owners.push(ci);
+            }
+        }
+        if active.iter().all(|a| !a) {
+            break;
+        }
+        let ok = run_jobs(&jobs)?;
+        runs += jobs.len();
+        for (ci, on) in active.iter_mut().enumerate() {
+            if !*on {
+                continue;
+            }
+            let counted = owners.iter().filter(|o| **o == ci).count();
+            let survived = owners
+                .iter()
+                .zip(&ok)
+                .filter(|(o, s)| **o == ci && **s)
+                .count();
+            if counted == 0 {
+                // No phase to count (every undisturbed run fell): no level, no threshold.
+                *on = false;
+                bar.inc(n as u64 * (levels - level + 1));
+                continue;
+            }
+            let fraction = survived as f64 / counted as f64;
+            let curve = &mut curves[ci];
+            curve.levels.push(SweepLevel {
+                impulse_ns: impulse,
+                counted,
+                survived,
+                fraction,
+            });
+            if fraction >= settings.threshold - 1e-12 {
+                curve.threshold_ns = Some(impulse);
+            } else {
+                curve.threshold_ns.get_or_insert(0.0);
+                *on = false;
+                // The skipped levels of this curve will not run.
+                bar.inc(n as u64 * (levels - level));
+            }
+        }
+    }
+    bar.finish_and_clear();
+    let mut it = curves.into_iter();
+    let mut out = Vec::new();
+    for (name, _) in DIRECTIONS {
+        if let (Some(open), Some(closed)) = (it.next(), it.next()) {
+            out.push((name.to_string(), open, closed));
+        }
+    }
+    Ok(Sweep {
+        settings: settings.clone(),
+        baseline_open_loop: base_open,
+        baseline_capture_step: base_closed,
+        curves: out,
+        runs,
+    })
+}
+
+/// Random pushes: what to draw.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StatsSettings {
+    /// The command V̌.
+    pub command: [f32; 3],
+    /// Pushes (each run open loop and with capture steps).
+    pub pushes: usize,
+    /// Impulse range, N·s (uniform).
+    pub impulse_range: [f64; 2],
+    /// Pulse duration, s.
+    pub duration: f64,
+    /// Pushes only after this time, s.
+    pub after: f64,
+    /// Observation window, s.
+    pub observe: f64,
+    /// Seed of the draws; push i uses sensor-noise seed `seed + i`.
+    pub seed: u64,
+}
+
+/// One random push, both ways, and its undisturbed runs.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StatsEntry {
+    /// Open loop.
+    pub open_loop: PushOutcome,
+    /// Capture steps.
+    pub capture_step: PushOutcome,
+    /// The same run without the push fell within the window, open loop.
+    pub undisturbed_fell_open_loop: bool,
+    /// … with capture steps.
+    pub undisturbed_fell_capture_step: bool,
+}
+
+/// Counts of one loop mode.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct StatsCount {
+    /// Pushes applied (the robot had not fallen before the trigger).
+    pub applied: usize,
+    /// Of those, falls within the window.
+    pub falls: usize,
+    /// Falls whose undisturbed run also fell in the window (not the push's fault).
+    pub falls_also_undisturbed: usize,
+    /// Survived and returned to the commanded walk.
+    pub recovered: usize,
+}
+
+/// The random pushes' result.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Stats {
+    /// What was drawn.
+    pub settings: StatsSettings,
+    /// Open loop.
+    pub open_loop: StatsCount,
+    /// Capture steps.
+    pub capture_step: StatsCount,
+    /// Every push.
+    pub entries: Vec<StatsEntry>,
+}
+
+/// `pushes` random pushes (direction uniform in [0°, 360°), phase uniform in [−π, π),
+/// impulse uniform over the range, drawn from a ChaCha8 generator seeded with `seed`),
+/// each run open loop and with capture steps, and each also unpushed (impulse 0) to
+/// tell the push's falls from the gait's own. Deterministic for a seed on any number of
+/// threads.
+pub fn push_stats(
+    robot: &Robot,
+    settings: &StatsSettings,
+    pool: &rayon::ThreadPool,
+    show_progress: bool,
+) -> Result<Stats, SimError> {
+    let [lo, hi] = settings.impulse_range;
+    if !(lo.is_finite() && hi.is_finite() && 0.0 <= lo && lo <= hi && hi <= 1000.0) {
+        return Err(SimError::Scenario(format!(
+            "--impulse-range = {lo},{hi}: must be 0 ≤ MIN ≤ MAX ≤ 1000 N·s"
+        )));
+    }
+    if !(1..=100_000).contains(&settings.pushes) {
+        return Err(SimError::Scenario(format!(
+            "--pushes = {}: must lie within [1, 100000]",
+            settings.pushes
+        )));
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(settings.seed);
+    let pushes: Vec<Push> = (0..settings.pushes)
+        .map(|_| {
+            let direction_deg = rng.random_range(0.0..360.0);
+            let phase = rng.random_range(-core::f64::consts::PI..core::f64::consts::PI);
+            let impulse = if hi > lo {
+                rng.random_range(lo..hi)
+            } else {
+                lo
+            };
+            Push {
+                direction_deg,
+                impulse,
+                duration: settings.duration,
+                trigger: Trigger::Phase {
+                    phase,
+                    after: settings.after,
+                },
+                observe: settings.observe,
+            }
+        })
+        .collect();
+    for p in &pushes {
+        p.validate()?;
+    }
+    let jobs: Vec<(usize, bool, bool)> = (0..pushes.len())
+        .flat_map(|i| {
+            [
+                (i, false, false),
+                (i, true, false),
+                (i, false, true),
+                (i, true, true),
+            ]
+        })
+        .collect();
+    let bar = progress_bar(jobs.len() as u64, show_progress, "push stats");
+    let outcomes: Result<Vec<PushOutcome>, SimError> = pool.install(|| {
+        jobs.par_iter()
+            .map(|(i, closed, undisturbed)| {
+                let mut p = pushes[*i];
+                if *undisturbed {
+                    p.impulse = 0.0;
+                }
+                let r = push_run(
+                    robot,
+                    settings.command,
+                    *closed,
+                    &p,
+                    settings.seed.wrapping_add(*i as u64),
+                )
+                .map(|(o, _)| o);
+                bar.inc(1);
+                r
+            })
+            .collect()
+    });
+    bar.finish_and_clear();
+    let outcomes = outcomes?;
+    let mut entries = Vec::with_capacity(pushes.len());
+    let (mut open, mut closed) = (StatsCount::default(), StatsCount::default());
+    for chunk in outcomes.chunks(4) {
+        let [o, c, uo, uc] = chunk else { continue };
+        let entry = StatsEntry {
+            open_loop: o.clone(),
+            capture_step: c.clone(),
+            undisturbed_fell_open_loop: uo.fell_after_push,
+            undisturbed_fell_capture_step: uc.fell_after_push,
+        };
+        for (count, out, und) in [
+            (&mut open, o, uo.fell_after_push),
+            (&mut closed, c, uc.fell_after_push),
+        ] {
+            if out.applied.is_some() {
+                count.applied += 1;
+                if out.fell_after_push {
+                    count.falls += 1;
+                    if und {
+                        count.falls_also_undisturbed += 1;
+                    }
+                }
+                if out.recovered {
+                    count.recovered += 1;
+                }
+            }
+        }
+        entries.push(entry);
+    }
+    Ok(Stats {
+        settings: settings.clone(),
+        open_loop: open,
+        capture_step: closed,
+        entries,
+    })
+}
+
+/// Where the controller parameters came from (the sweep's `conditions.parameters`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Provenance {
+    /// The robot's configuration file.
+    pub config: String,
+    /// The overrides applied on top of it, if any.
+    pub overrides: Option<String>,
+    /// Whether the pendulum parameters are fitted (`capture-step-sim fit`); the shipped
+    /// robot's are hand-tuned.
+    pub fitted: bool,
+}
+
+/// The `sweep --json` summary: exactly the keys `front`, `back`, `left`, `right` (each
+/// `{"open_loop_ns": F, "capture_step_ns": F}`, `null` where no phase could be counted)
+/// and `conditions`.
+pub fn sweep_summary(robot: &str, s: &Sweep, provenance: &Provenance) -> serde_json::Value {
+    let mut map = serde_json::Map::new();
+    for (name, open, closed) in &s.curves {
+        map.insert(
+            name.clone(),
+            serde_json::json!({
+                "open_loop_ns": open.threshold_ns,
+                "capture_step_ns": closed.threshold_ns,
+            }),
+        );
+    }
+    let st = &s.settings;
+    map.insert(
+        "conditions".into(),
+        serde_json::json!({
+            "robot": robot,
+            "command": st.command,
+            "phases": st.phases,
+            "duration_s": st.duration,
+            "resolution_ns": st.resolution,
+            "max_impulse_ns": st.max_impulse,
+            "after_s": st.after,
+            "observe_s": st.observe,
+            "seed": st.seed,
+            "parameters": provenance,
+            "survival_threshold": st.threshold,
+            "search": "upward scan in resolution steps; the threshold is the last level before the first failing one (0: the first failed)",
+            "counting": "a phase whose undisturbed run (impulse 0, same seed) falls within the window is counted at no level; null: no phase counted",
+            "undisturbed_survived": {
+                "open_loop": s.baseline_open_loop.survived,
+                "capture_step": s.baseline_capture_step.survived,
+                "of": st.phases,
+            },
+            "runs": s.runs,
+        }),
+    );
+    serde_json::Value::Object(map)
+}

@@ -1,0 +1,265 @@
+//! Pushes (issue 11): a zero push changes nothing, a push delivers its impulse (checked
+//! through MuJoCo's own momentum), a huge push fells the robot, the sweep and the random
+//! pushes are deterministic across thread counts, the sweep JSON has exactly its keys.
+#![cfg(feature = "mujoco")]
+
+mod common;
+
+use capture_step_sim::Robot;
+use capture_step_sim::push::{
+    Provenance, Push, StatsSettings, SweepSettings, Trigger, push_run, push_stats, sweep,
+    sweep_summary,
+};
+use capture_step_sim::schedule::Schedule;
+use capture_step_sim::sim::{Scenario, run_pushed, run_schedule};
+use capture_step_sim::survey::thread_pool;
+
+fn robot() -> Robot {
+    Robot::load(common::robot_dir()).expect("loads")
+}
+
+#[test]
+fn a_push_of_zero_changes_nothing() {
+    let robot = robot();
+    let scenario = Scenario::walk([0.0, 0.0, 0.0], 5.0);
+    let schedule = Schedule::single(scenario.stand_time, scenario.command);
+    let plain = run_schedule(&robot, &scenario, Some(&schedule), 3, |_, _| Ok(())).expect("runs");
+    // Backwards (a negative cosine: −0.0 force components) and observed past the end.
+    let mut push = Push::new(180.0, 0.0, Trigger::At(3.0));
+    push.observe = 10.0;
+    let pushed = run_pushed(
+        &robot,
+        &scenario,
+        Some(&schedule),
+        Some(&push),
+        3,
+        |_, _| Ok(()),
+    )
+    .expect("runs");
+    let applied = pushed.push.expect("the push was applied");
+    assert!((applied.time_s - 3.0).abs() < 1e-9, "{applied:?}");
+    assert_eq!(plain.log.len(), pushed.log.len());
+    for (a, b) in plain.log.iter().zip(&pushed.log) {
+        assert_eq!(a.record(), b.record(), "at t = {}", a.time);
+    }
+}
+
+/// The whole robot's linear momentum (MuJoCo's subtree CoM velocity of the world body
+/// times the total mass) at every tick.
+fn momentum_trace(robot: &Robot, push: Option<&Push>) -> Vec<(f64, [f64; 3])> {
+    let mass = robot.model.body_subtreemass()[0];
+    let mut trace = Vec::new();
+    let scenario = Scenario::stand(2.5);
+    run_pushed(robot, &scenario, None, push, 1, |data, time| {
+        data.subtree_vel();
+        let v = data.subtree_linvel()[0];
+        trace.push((time, [mass * v[0], mass * v[1], mass * v[2]]));
+        Ok(())
+    })
+    .expect("runs");
+    trace
+}
+
+#[test]
+fn a_push_delivers_its_impulse() {
+    // Standing (both feet on the ground, so the ground's friction also acts: the check
+    // is the momentum change relative to the same run unpushed, over the pulse).
+    let robot = robot();
+    // Measured (relative error): 0.1 s pulses 3 %, 21 %, 18 % (front, left, 225°: the
+    // wide stance's feet resist sideways most); 20 ms pulses 4 %, 7 %, 6 %. The ground
+    // only ever takes momentum away (|Δp| ≤ the impulse), and less the shorter the pulse.
+    let cases = [
+        (0.0, 3.0, 0.1, 0.3),
+        (90.0, 3.0, 0.1, 0.3),
+        (225.0, 2.0, 0.1, 0.3),
+        (0.0, 3.0, 0.02, 0.1),
+        (90.0, 3.0, 0.02, 0.1),
+        (225.0, 2.0, 0.02, 0.1),
+    ];
+    for (direction, impulse, duration, tolerance) in cases {
+        let push = Push {
+            duration,
+            ..Push::new(direction, impulse, Trigger::At(2.0))
+        };
+        let pushed = momentum_trace(&robot, Some(&push));
+        let plain = momentum_trace(&robot, None);
+        let at = |trace: &[(f64, [f64; 3])], t: f64| {
+            trace
+                .iter()
+                .find(|(time, _)| (time - t).abs() < 1e-6)
+                .map(|(_, p)| *p)
+                .expect("a tick at that time")
+        };
+        let delta = |trace: &[(f64, [f64; 3])]| {
+            let (a, b) = (at(trace, 2.0), at(trace, 2.0 + duration));
+            [b[0] - a[0], b[1] - a[1]]
+        };
+        let (dp, d0) = (delta(&pushed), delta(&plain));
+        let measured = [dp[0] - d0[0], dp[1] - d0[1]];
+        let a = f64::to_radians(direction);
+        let expected = [impulse * libm::cos(a), impulse * libm::sin(a)];
+        let error = libm::hypot(measured[0] - expected[0], measured[1] - expected[1]);
+        let along = (measured[0] * expected[0] + measured[1] * expected[1]) / impulse;
+        assert!(
+            error < tolerance * impulse && along <= 1.02 * impulse,
+            "push {direction}°, {impulse} N·s over {duration} s: momentum change {measured:?}, expected {expected:?}"
+        );
+    }
+}
+
+#[test]
+fn a_huge_push_fells_the_robot_and_is_reported_as_a_fall() {
+    let robot = robot();
+    let push = Push::new(0.0, 40.0, Trigger::At(3.0));
+    let (outcome, _) = push_run(&robot, [0.0, 0.0, 0.0], true, &push, 3).expect("runs");
+    assert!(outcome.applied.is_some());
+    assert!(outcome.fell && outcome.fell_after_push, "{outcome:?}");
+    assert!(!outcome.fell_before_push && !outcome.recovered);
+    let after = outcome.fall_after_s.expect("fall time");
+    assert!(after > 0.0 && after < 2.0, "{outcome:?}");
+}
+
+#[test]
+fn a_phase_trigger_pushes_at_that_phase() {
+    let robot = robot();
+    let push = Push::new(
+        90.0,
+        0.0,
+        Trigger::Phase {
+            phase: 1.0,
+            after: 3.0,
+        },
+    );
+    let (outcome, _) = push_run(&robot, [0.0, 0.0, 0.0], true, &push, 3).expect("runs");
+    let a = outcome.applied.expect("applied");
+    assert!(a.time_s >= 3.0 && a.time_s < 3.0 + 2.0, "{a:?}");
+    // The first tick past the crossing: within one tick's phase advance (< 0.2 rad).
+    assert!(a.phase >= 1.0 && a.phase < 1.2, "{a:?}");
+}
+
+fn tiny_sweep() -> SweepSettings {
+    SweepSettings {
+        command: [0.0, 0.0, 0.0],
+        phases: 2,
+        duration: 0.1,
+        resolution: 1.5,
+        max_impulse: 3.0,
+        after: 3.0,
+        observe: 1.0,
+        threshold: 0.9,
+        seed: 3,
+    }
+}
+
+#[test]
+fn a_sweep_is_the_same_on_one_and_two_threads_and_its_json_has_exactly_the_keys() {
+    let robot = robot();
+    let settings = tiny_sweep();
+    let one = sweep(&robot, &settings, &thread_pool(1).expect("pool"), false).expect("runs");
+    let two = sweep(&robot, &settings, &thread_pool(2).expect("pool"), false).expect("runs");
+    assert_eq!(one, two);
+    let provenance = Provenance {
+        config: "config.toml".into(),
+        overrides: None,
+        fitted: false,
+    };
+    let a = serde_json::to_string(&sweep_summary("r", &one, &provenance)).expect("json");
+    let b = serde_json::to_string(&sweep_summary("r", &two, &provenance)).expect("json");
+    assert_eq!(a, b);
+    let value: serde_json::Value = serde_json::from_str(&a).expect("parses");
+    let object = value.as_object().expect("an object");
+    let mut keys: Vec<&str> = object.keys().map(String::as_str).collect();
+    keys.sort_unstable();
+    assert_eq!(keys, ["back", "conditions", "front", "left", "right"]);
+    for d in ["front", "back", "left", "right"] {
+        let inner = object[d].as_object().expect("direction object");
+        let mut k: Vec<&str> = inner.keys().map(String::as_str).collect();
+        k.sort_unstable();
+        assert_eq!(k, ["capture_step_ns", "open_loop_ns"], "{d}");
+        for v in inner.values() {
+            assert!(
+                v.is_null() || v.as_f64().is_some_and(|f| f >= 0.0),
+                "{d}: {v}"
+            );
+        }
+    }
+    let c = &object["conditions"];
+    for k in [
+        "robot",
+        "command",
+        "phases",
+        "duration_s",
+        "resolution_ns",
+        "seed",
+        "parameters",
+        "survival_threshold",
+        "undisturbed_survived",
+    ] {
+        assert!(c.get(k).is_some(), "conditions.{k} missing: {c}");
+    }
+    assert_eq!(one.curves.len(), 4);
+}
+
+#[test]
+fn random_pushes_are_the_same_on_one_and_two_threads() {
+    let robot = robot();
+    let settings = StatsSettings {
+        command: [0.0, 0.0, 0.0],
+        pushes: 2,
+        impulse_range: [0.0, 4.0],
+        duration: 0.1,
+        after: 3.0,
+        observe: 1.0,
+        seed: 7,
+    };
+    let one = push_stats(&robot, &settings, &thread_pool(1).expect("pool"), false).expect("runs");
+    let two = push_stats(&robot, &settings, &thread_pool(2).expect("pool"), false).expect("runs");
+    assert_eq!(
+        serde_json::to_string(&one).expect("json"),
+        serde_json::to_string(&two).expect("json")
+    );
+    assert_eq!(one.entries.len(), 2);
+    // Paired: the same push open loop and with capture steps.
+    for e in &one.entries {
+        assert_eq!(e.open_loop.push, e.capture_step.push);
+    }
+}
+
+#[test]
+fn bad_push_settings_are_errors_naming_the_field() {
+    let robot = robot();
+    let bad = [
+        (Push::new(0.0, -1.0, Trigger::At(3.0)), "impulse"),
+        (Push::new(f64::NAN, 1.0, Trigger::At(3.0)), "direction"),
+        (
+            Push::new(
+                0.0,
+                1.0,
+                Trigger::Phase {
+                    phase: 4.0,
+                    after: 3.0,
+                },
+            ),
+            "phase",
+        ),
+        (
+            Push {
+                duration: 0.0,
+                ..Push::new(0.0, 1.0, Trigger::At(3.0))
+            },
+            "duration",
+        ),
+    ];
+    for (push, field) in bad {
+        let e = push_run(&robot, [0.0; 3], true, &push, 1)
+            .expect_err("an error")
+            .to_string();
+        assert!(e.contains(field), "{field}: {e}");
+    }
+    let mut s = tiny_sweep();
+    s.phases = 0;
+    let e = sweep(&robot, &s, &thread_pool(1).expect("pool"), false)
+        .expect_err("an error")
+        .to_string();
+    assert!(e.contains("--phases"), "{e}");
+}

@@ -1,0 +1,300 @@
+//! `push`, `sweep` and `push-stats` on the command line: the files are written, the
+//! sweep's JSON has exactly its keys, and bad input is a clear error naming the flag,
+//! never a panic.
+#![cfg(feature = "mujoco")]
+
+mod common;
+
+use std::process::Command;
+
+fn sim() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_capture-step-sim"));
+    c.env("NO_COLOR", "1");
+    c
+}
+
+fn robot() -> String {
+    common::robot_dir().display().to_string()
+}
+
+#[test]
+fn push_writes_json_csv_and_plots() {
+    let dir = tempfile::tempdir().expect("temporary folder");
+    let json = dir.path().join("push.json");
+    let csv = dir.path().join("push.csv");
+    let plots = dir.path().join("plots");
+    let out = sim()
+        .args([
+            "push",
+            "--robot",
+            &robot(),
+            "--command",
+            "0,0,0",
+            "--direction",
+            "left",
+        ])
+        .args([
+            "--impulse",
+            "1",
+            "--phase",
+            "0",
+            "--after",
+            "3",
+            "--observe",
+            "1",
+        ])
+        .args(["--seed", "3", "--json"])
+        .arg(&json)
+        .arg("--csv")
+        .arg(&csv)
+        .arg("--plot")
+        .arg(&plots)
+        .output()
+        .expect("runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).expect("json")).expect("parses");
+    assert_eq!(v["push"]["direction_deg"], 90.0);
+    assert!(v["applied"]["com_truth"]["vy"].is_f64(), "{v}");
+    assert!(v["applied"]["com_telemetry"]["vy"].is_f64(), "{v}");
+    assert!(v["fell_after_push"].is_boolean(), "{v}");
+    assert!(std::fs::metadata(&csv).expect("csv").len() > 1000);
+    assert!(plots.join("time_traces.svg").exists());
+    let svg = std::fs::read_to_string(plots.join("push_traces.svg")).expect("push traces");
+    assert!(svg.contains("Through the push") && svg.contains("true trunk tilt"));
+}
+
+#[test]
+fn sweep_json_has_exactly_the_keys_and_the_plot_is_written() {
+    let dir = tempfile::tempdir().expect("temporary folder");
+    let json = dir.path().join("sweep.json");
+    let out = sim()
+        .args([
+            "sweep",
+            "--robot",
+            &robot(),
+            "--phases",
+            "1",
+            "--resolution",
+            "2",
+        ])
+        .args([
+            "--max-impulse",
+            "2",
+            "--after",
+            "3",
+            "--observe",
+            "1",
+            "--quiet",
+        ])
+        .args(["--threads", "2", "--json"])
+        .arg(&json)
+        .arg("--plot")
+        .arg(dir.path())
+        .output()
+        .expect("runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).expect("json")).expect("parses");
+    let mut keys: Vec<&str> = v
+        .as_object()
+        .expect("object")
+        .keys()
+        .map(String::as_str)
+        .collect();
+    keys.sort_unstable();
+    assert_eq!(keys, ["back", "conditions", "front", "left", "right"]);
+    assert_eq!(v["conditions"]["phases"], 1);
+    let svg = std::fs::read_to_string(dir.path().join("survival.svg")).expect("svg");
+    assert!(svg.contains("Survival vs impulse") && svg.contains("impulse (N·s)"));
+}
+
+#[test]
+fn push_stats_writes_the_stability_map() {
+    let dir = tempfile::tempdir().expect("temporary folder");
+    let out = sim()
+        .args([
+            "push-stats",
+            "--robot",
+            &robot(),
+            "--pushes",
+            "1",
+            "--impulse-range",
+            "0,2",
+        ])
+        .args(["--after", "3", "--observe", "1", "--quiet", "--plot"])
+        .arg(dir.path())
+        .output()
+        .expect("runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("open loop:") && text.contains("capture steps:"),
+        "{text}"
+    );
+    let svg = std::fs::read_to_string(dir.path().join("stability_map.svg")).expect("svg");
+    assert!(svg.contains("sagittal") && svg.contains("lateral") && svg.contains("CoM vx (m/s)"));
+}
+
+#[test]
+fn bad_input_is_a_clear_error_naming_the_flag() {
+    let r = robot();
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec![
+                "push",
+                "--robot",
+                &r,
+                "--direction",
+                "up",
+                "--impulse",
+                "1",
+                "--at",
+                "3",
+            ],
+            "--direction",
+        ),
+        (
+            vec![
+                "push",
+                "--robot",
+                &r,
+                "--direction",
+                "front",
+                "--impulse",
+                "x",
+                "--at",
+                "3",
+            ],
+            "--impulse",
+        ),
+        (
+            vec![
+                "push",
+                "--robot",
+                &r,
+                "--direction",
+                "front",
+                "--impulse",
+                "1",
+            ],
+            "--at",
+        ),
+        (
+            vec![
+                "push",
+                "--robot",
+                &r,
+                "--direction",
+                "front",
+                "--impulse",
+                "-2",
+                "--at",
+                "3",
+            ],
+            "impulse",
+        ),
+        (
+            vec![
+                "push",
+                "--robot",
+                &r,
+                "--direction",
+                "front",
+                "--impulse",
+                "1",
+                "--phase",
+                "9",
+            ],
+            "phase",
+        ),
+        (
+            vec![
+                "push",
+                "--robot",
+                &r,
+                "--direction",
+                "front",
+                "--impulse",
+                "1",
+                "--at",
+                "3",
+                "--duration",
+                "0",
+            ],
+            "duration",
+        ),
+        (
+            vec![
+                "push",
+                "--robot",
+                &r,
+                "--direction",
+                "front",
+                "--impulse",
+                "1",
+                "--at",
+                "3",
+                "--phase",
+                "0",
+            ],
+            "--at",
+        ),
+        (
+            vec![
+                "push",
+                "--robot",
+                "/nonexistent",
+                "--direction",
+                "front",
+                "--impulse",
+                "1",
+                "--at",
+                "3",
+            ],
+            "/nonexistent",
+        ),
+        (vec!["sweep", "--robot", &r, "--phases", "0"], "--phases"),
+        (
+            vec!["sweep", "--robot", &r, "--resolution=-1"],
+            "--resolution",
+        ),
+        (
+            vec!["sweep", "--robot", &r, "--command", "0,3,0"],
+            "--command",
+        ),
+        (
+            vec!["push-stats", "--robot", &r, "--impulse-range", "5,1"],
+            "--impulse-range",
+        ),
+        (
+            vec!["push-stats", "--robot", &r, "--impulse-range", "5"],
+            "--impulse-range",
+        ),
+        (
+            vec!["push-stats", "--robot", &r, "--pushes", "0"],
+            "--pushes",
+        ),
+    ];
+    let mut failures = Vec::new();
+    for (args, needle) in cases {
+        let out = sim().args(&args).output().expect("runs");
+        let err = String::from_utf8_lossy(&out.stderr);
+        if out.status.success() || err.contains("panicked") || !err.contains(needle) {
+            failures.push(format!("{args:?}: `{needle}` expected in: {err}"));
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
