@@ -563,15 +563,50 @@ pub fn read_config_toml(path: &Path) -> Result<capture_step_core::Config, FitErr
     let user: toml::Table = text.parse().map_err(|e| bad(format!("{e}")))?;
     let mut merged = toml::Table::try_from(capture_step_core::Config::default())
         .map_err(|e| bad(e.to_string()))?;
-    merge_onto(&mut merged, user, "").map_err(bad)?;
+    merge_partial_config(&mut merged, user, "").map_err(|e| bad(e.to_string()))?;
     toml::Value::Table(merged)
         .try_into()
         .map_err(|e: toml::de::Error| bad(e.to_string()))
 }
 
-/// Merges `user` onto `base` key by key (integers onto floats become floats); a key
-/// `base` does not have is an error naming its path.
-fn merge_onto(base: &mut toml::Table, user: toml::Table, prefix: &str) -> Result<(), String> {
+/// Why [`merge_partial_config`] refused a key.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum MergeError {
+    /// `path` is not a parameter of the configuration.
+    Unknown {
+        /// The dotted key, e.g. `footstep.latencyy`.
+        path: String,
+    },
+    /// `path` is a section of the configuration, and the file gives it a value.
+    NotATable {
+        /// The dotted key.
+        path: String,
+        /// The TOML type the file gave it.
+        found: &'static str,
+    },
+}
+
+impl core::fmt::Display for MergeError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            MergeError::Unknown { path } => write!(f, "unknown parameter `{path}`"),
+            MergeError::NotATable { path, found } => {
+                write!(f, "`{path}` is a section, not a value ({found})")
+            }
+        }
+    }
+}
+
+/// Merges a partial configuration `user` onto `base` (the serialised defaults) key by
+/// key, `prefix` the dotted path of `base`; a key `base` does not have, or a value
+/// where `base` has a section, is refused with its path. The one merge of partial
+/// configuration files: the fitting tool's `--base` and the simulator's robot folders
+/// both use it.
+pub fn merge_partial_config(
+    base: &mut toml::Table,
+    user: toml::Table,
+    prefix: &str,
+) -> Result<(), MergeError> {
     for (key, value) in user {
         let path = if prefix.is_empty() {
             key.clone()
@@ -579,13 +614,15 @@ fn merge_onto(base: &mut toml::Table, user: toml::Table, prefix: &str) -> Result
             format!("{prefix}.{key}")
         };
         match (base.get_mut(&key), value) {
-            (None, _) => return Err(format!("unknown parameter `{path}`")),
-            (Some(toml::Value::Table(b)), toml::Value::Table(u)) => merge_onto(b, u, &path)?,
-            (Some(toml::Value::Table(_)), _) => {
-                return Err(format!("`{path}` is a section, not a value"));
+            (None, _) => return Err(MergeError::Unknown { path }),
+            (Some(toml::Value::Table(b)), toml::Value::Table(u)) => {
+                merge_partial_config(b, u, &path)?
             }
-            (Some(slot), toml::Value::Integer(i)) if slot.is_float() => {
-                *slot = toml::Value::Float(i as f64);
+            (Some(toml::Value::Table(_)), other) => {
+                return Err(MergeError::NotATable {
+                    path,
+                    found: other.type_str(),
+                });
             }
             (Some(slot), v) => *slot = v,
         }

@@ -420,36 +420,25 @@ pub fn config_error(path: &Path, e: &capture_step_core::ConfigError) -> SimError
     }
 }
 
+/// [`capture_step_fit::merge_partial_config`] with its refusals as [`SimError`]s naming
+/// `path` and the field.
 pub(crate) fn merge(
     base: &mut toml::Table,
     user: toml::Table,
     prefix: &str,
     path: &Path,
 ) -> Result<(), SimError> {
-    for (key, value) in user {
-        let name = if prefix.is_empty() {
-            key.clone()
-        } else {
-            format!("{prefix}.{key}")
-        };
-        match (base.get_mut(&key), value) {
-            (None, _) => {
-                return Err(SimError::field(
-                    path,
-                    name,
-                    "unknown parameter (not in capture_step_core::Config)",
-                ));
-            }
-            (Some(toml::Value::Table(b)), toml::Value::Table(u)) => merge(b, u, &name, path)?,
-            (Some(toml::Value::Table(_)), other) => {
-                return Err(SimError::field(
-                    path,
-                    name,
-                    format!("must be a table of parameters, not {}", other.type_str()),
-                ));
-            }
-            (Some(slot), value) => *slot = value,
-        }
-    }
-    Ok(())
+    use capture_step_fit::MergeError;
+    capture_step_fit::merge_partial_config(base, user, prefix).map_err(|e| match e {
+        MergeError::Unknown { path: name } => SimError::field(
+            path,
+            name,
+            "unknown parameter (not in capture_step_core::Config)",
+        ),
+        MergeError::NotATable { path: name, found } => SimError::field(
+            path,
+            name,
+            format!("must be a table of parameters, not {found}"),
+        ),
+    })
 }

@@ -290,7 +290,9 @@ pub fn load_config(path: &std::path::Path) -> Result<Config, String> {
     Ok(config)
 }
 
-/// Merges `user` onto `base` key by key; a key `base` does not have is an error.
+/// Merges `user` onto `base` key by key; a key `base` does not have is an error. The
+/// same merge as `capture_step_fit::merge_partial_config` (the NUC does not depend on
+/// the fitting tool and its plotting stack for these lines).
 fn merge_table(base: &mut toml::Table, user: toml::Table, prefix: &str) -> Result<(), String> {
     for (key, value) in user {
         let path = if prefix.is_empty() {
@@ -303,9 +305,6 @@ fn merge_table(base: &mut toml::Table, user: toml::Table, prefix: &str) -> Resul
             (Some(toml::Value::Table(b)), toml::Value::Table(u)) => merge_table(b, u, &path)?,
             (Some(toml::Value::Table(_)), _) => {
                 return Err(format!("`{path}` is a section, not a value"));
-            }
-            (Some(slot), toml::Value::Integer(i)) if slot.is_float() => {
-                *slot = toml::Value::Float(i as f64);
             }
             (Some(slot), v) => *slot = v,
         }
