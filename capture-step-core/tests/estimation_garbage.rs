@@ -30,7 +30,7 @@ proptest! {
                 q[*id] = v;
             }
             let e = est.update(&cfg, &EstimationInput { joint_valid: &ALL_VALID, joint_angles: &q, imu, dt });
-            for v in [e.com.x, e.com.vx, e.com.y, e.com.vy, e.time_since_exchange, e.trunk_roll, e.trunk_pitch, e.foot_height_difference] {
+            for v in [e.com.x, e.com.vx, e.com.y, e.com.vy, e.trunk_roll, e.trunk_pitch, e.foot_height_difference] {
                 prop_assert!(v.is_finite());
             }
         }

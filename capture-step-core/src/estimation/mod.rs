@@ -22,7 +22,7 @@
 //!   then holds (or coasts on the gyro).
 //! - **Tick period**: `dt` that is NaN, `< min_dt` (including 0 and negative) or
 //!   `> max_dt` → `TIME_JUMP`: the velocity history is cleared (ċ = 0 until two samples
-//!   exist again), the gyro is not integrated, `time_since_exchange` does not advance.
+//!   exist again) and the gyro is not integrated.
 //! - A configuration that fails [`EstimationConfig::validate`] still yields finite
 //!   (but meaningless) output: every output is finally mapped through `finite_or(·, 0)`.
 //!
@@ -70,8 +70,6 @@ pub struct Estimate {
     pub support: Side,
     /// Whether the support role changed this tick (the footstep frame was relocated).
     pub support_exchanged: bool,
-    /// Time since the last support exchange (or reset), s.
-    pub time_since_exchange: f32,
     /// Trunk roll used for the tilt, rad.
     pub trunk_roll: f32,
     /// Trunk pitch used for the tilt, rad.
@@ -95,8 +93,6 @@ pub struct StateEstimator {
     velocity: ComVelocityEstimator,
     /// Last good value of every joint, rad (0 until one arrives).
     last_good_joints: JointArray<f32>,
-    /// s.
-    time_since_exchange: f32,
 }
 
 impl StateEstimator {
@@ -113,7 +109,6 @@ impl StateEstimator {
             support: SupportDetector::new(support),
             velocity: ComVelocityEstimator::new(),
             last_good_joints: JointArray::splat(0.0),
-            time_since_exchange: 0.0,
         }
     }
 
@@ -192,9 +187,6 @@ impl StateEstimator {
         if exchanged {
             let old_frame = FootstepFrame::of_foot(&tilted, old_support);
             self.velocity.reexpress(&old_frame, &frame);
-            self.time_since_exchange = 0.0;
-        } else if dt_valid {
-            self.time_since_exchange += dt;
         }
         let (cx, cy) = frame.project(tilted.com_reference);
         if !dt_valid {
@@ -214,7 +206,6 @@ impl StateEstimator {
             },
             support,
             support_exchanged: exchanged,
-            time_since_exchange: math::finite_or(self.time_since_exchange, 0.0),
             trunk_roll: roll,
             trunk_pitch: pitch,
             foot_height_difference: math::finite_or(height_difference, 0.0),
@@ -819,7 +810,6 @@ mod tests {
                 let p = previous.unwrap();
                 let jump = libm::hypot((e.com.x - p.com.x) as f64, (e.com.y - p.com.y) as f64);
                 assert!(jump > 0.1, "position jumps with the frame: {jump}");
-                assert_eq!(e.time_since_exchange, 0.0);
             }
             if k > cfg.velocity_window {
                 let h = 1e-6;
@@ -894,7 +884,6 @@ mod tests {
             e.com.vx,
             e.com.y,
             e.com.vy,
-            e.time_since_exchange,
             e.trunk_roll,
             e.trunk_pitch,
             e.foot_height_difference,
