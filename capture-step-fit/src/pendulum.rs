@@ -14,7 +14,10 @@
 //! b_y) — variable projection with Kaufman's Jacobian. Residuals are standardised by
 //! a per-channel noise scale and weighted by iteratively reweighted least squares:
 //! two passes of Huber weights (k = 1.345), then Tukey's bisquare (c = 4.685), which
-//! gives the spikes after a support exchange (Fig. 5) weight zero.
+//! gives the spikes after a support exchange (Fig. 5) weight zero. The start is the
+//! best of a log-spaced grid over `c_range`, scored by the robust profile likelihood
+//! Σ n_ch·ln s_ch (s_ch the MAD scale of channel ch's residuals), and the solver is kept
+//! inside `c_range`.
 
 use crate::FitOptions;
 use crate::error::FitError;
@@ -162,9 +165,18 @@ struct Projected<'a> {
     delay: f64,
     shared: Shared,
     rows: usize,
+    /// The search range of ln C (`FitOptions::c_range`): outside it the residuals are
+    /// not evaluated, so the solver cannot leave it.
+    ln_c_range: [f64; 2],
 }
 
 impl Projected<'_> {
+    /// Whether the shared parameters are finite and ln C lies in its search range.
+    fn admissible(&self) -> bool {
+        self.shared.iter().all(|v| v.is_finite())
+            && (self.ln_c_range[0]..=self.ln_c_range[1]).contains(&self.shared[0])
+    }
+
     /// Standardised weighted residuals and, if asked, Kaufman's Jacobian.
     #[allow(clippy::needless_range_loop)] // indexes parallel arrays (τ, observations, weights)
     fn evaluate(&self, with_jacobian: bool) -> (Residuals, Option<Jacobian>) {
@@ -264,7 +276,7 @@ impl LeastSquaresProblem<f64, Dyn, U3> for Projected<'_> {
     }
 
     fn residuals(&self) -> Option<OVector<f64, Dyn>> {
-        if !self.shared.iter().all(|v| v.is_finite()) || self.shared[0].abs() > 6.0 {
+        if !self.admissible() {
             return None;
         }
         let (r, _) = self.evaluate(false);
@@ -272,7 +284,7 @@ impl LeastSquaresProblem<f64, Dyn, U3> for Projected<'_> {
     }
 
     fn jacobian(&self) -> Option<OMatrix<f64, Dyn, U3>> {
-        if !self.shared.iter().all(|v| v.is_finite()) || self.shared[0].abs() > 6.0 {
+        if !self.admissible() {
             return None;
         }
         let (_, j) = self.evaluate(true);
@@ -313,16 +325,6 @@ fn difference_scales(data: &[StepData]) -> [f64; 4] {
         });
         (MAD_TO_STD * median_abs(diffs) / libm::sqrt(6.0)).max(SCALE_FLOOR[ch])
     })
-}
-
-fn tukey_rho(u: f64) -> f64 {
-    let c2 = TUKEY_C * TUKEY_C / 6.0;
-    if u.abs() >= TUKEY_C {
-        c2
-    } else {
-        let q = 1.0 - (u / TUKEY_C) * (u / TUKEY_C);
-        c2 * (1.0 - q * q * q)
-    }
 }
 
 fn huber_weight(u: f64) -> f64 {
@@ -370,24 +372,34 @@ pub(crate) fn fit(data: &[StepData], options: &FitOptions) -> Result<PendulumFit
         .collect();
     let mut scales = difference_scales(data);
 
-    // Start: a log-spaced grid over C, scored by Tukey's loss (robust to the spikes).
+    // Start: a log-spaced grid over C. Each C is scored by the robust profile
+    // likelihood Σ_ch n_ch·ln s_ch, with s_ch the MAD scale of channel ch's residuals
+    // at that C: it compares fits whose misfit is far above the sensor noise (a robot
+    // whose CoM is not quite a pendulum) without the bounded loss saturating, which
+    // made every C look alike and sent the search to a bound of `c_range`.
     let (lo, hi) = (libm::log(options.c_range[0]), libm::log(options.c_range[1]));
     let grid = 40;
-    let mut best = (f64::INFINITY, libm::log(2.0));
+    let mut best = (f64::INFINITY, libm::log(2.0), scales);
     for k in 0..=grid {
         let lc = lo + (hi - lo) * k as f64 / grid as f64;
         let shared = [lc, 0.0, 0.0];
         let starts = solve_starts(data, &shared, &weights, &scales, delay);
         let res = raw_residuals(data, &shared, &starts, delay);
-        let loss: f64 = res
-            .iter()
-            .flat_map(|r| (0..4).flat_map(move |ch| r[ch].iter().map(move |v| (ch, *v))))
-            .map(|(ch, v)| tukey_rho(v / scales[ch]))
+        let robust: [f64; 4] = std::array::from_fn(|ch| {
+            (MAD_TO_STD * median_abs(res.iter().flat_map(|r| r[ch].iter().copied())))
+                .max(SCALE_FLOOR[ch])
+        });
+        let score: f64 = (0..4)
+            .map(|ch| {
+                let n: usize = res.iter().map(|r| r[ch].len()).sum();
+                n as f64 * libm::log(robust[ch])
+            })
             .sum();
-        if loss < best.0 {
-            best = (loss, lc);
+        if score < best.0 {
+            best = (score, lc, robust);
         }
     }
+    scales = best.2;
     let mut shared: Shared = [best.1, 0.0, 0.0];
     let mut evaluations = 0;
     let mut step_mask = vec![1.0; data.len()];
@@ -403,11 +415,14 @@ pub(crate) fn fit(data: &[StepData], options: &FitOptions) -> Result<PendulumFit
             delay,
             shared,
             rows,
+            ln_c_range: [lo, hi],
         };
         let (problem, report) = LevenbergMarquardt::new().minimize(problem);
         evaluations += report.number_of_evaluations;
         let previous = shared;
-        if problem.shared.iter().all(|v| v.is_finite()) {
+        // A solver that stopped on a trial point it could not evaluate (outside the
+        // range of C, or not finite) leaves that point in the problem: keep the last one.
+        if problem.admissible() {
             shared = problem.shared;
         }
         let starts = solve_starts(data, &shared, &weights, &scales, delay);
@@ -487,6 +502,7 @@ pub(crate) fn fit(data: &[StepData], options: &FitOptions) -> Result<PendulumFit
         delay,
         shared,
         rows,
+        ln_c_range: [lo, hi],
     };
     let (r, jac) = problem.evaluate(true);
     let jac = jac.ok_or_else(|| FitError::Numerical("no Jacobian".into()))?;

@@ -410,3 +410,36 @@ fn a_command_change_within_one_log_is_handled() {
         report.commands
     );
 }
+
+#[test]
+fn a_model_misfit_far_above_the_sensor_noise_keeps_c_in_its_range_and_near_the_truth() {
+    // A real robot's CoM is not quite a pendulum: its legs swing, its ZMP rolls. Here a
+    // smooth 1.5 mm wobble at 4 Hz (consistent between position and velocity) with
+    // encoder-like position noise (50 µm) and 2 mm/s velocity noise: the misfit is 30×
+    // the position noise. The fit must keep C inside `c_range` and near the truth. (The
+    // MuJoCo kid-size robot's logs, whose misfit is of another shape, once sent C to
+    // ~1e51: `capture-step-sim/tests/kid_size.rs`.)
+    let dir = tempfile::tempdir().expect("temp dir");
+    let truth = far_config();
+    let disturbance = Disturbance {
+        position_std: 5e-5,
+        velocity_std: 0.002,
+        spike: 0.0,
+        spike_rows: 0,
+        wobble: [0.0015, 4.0],
+        ..Disturbance::issue(41, [0.0, 0.0])
+    };
+    let logs = write_logs(dir.path(), "wobble", &truth, 12.0, &disturbance);
+    let paths: Vec<&std::path::Path> = logs.iter().map(|(p, _)| p.as_path()).collect();
+    let options = FitOptions::default();
+    let report = fit_files(&paths, &options).expect("a misfit above the noise still fits");
+    let c = report.c.value;
+    eprintln!(
+        "wobble: C fitted {c:.4} ± {:.4}, truth {}",
+        report.c.std, truth.pendulum_constant
+    );
+    assert!(c.is_finite() && report.c.std.is_finite());
+    assert!(c > options.c_range[0] && c < options.c_range[1], "C = {c}");
+    let err = relative_error(c, truth.pendulum_constant as f64);
+    assert!(err < 0.05, "C = {c} vs {}: {err}", truth.pendulum_constant);
+}

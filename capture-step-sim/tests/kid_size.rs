@@ -67,3 +67,52 @@ fn closed_loop_it_walks_forward_backward_and_sideways() {
         assert!(s.step_frequency_hz > 3.0, "{command:?}: {s:?}");
     }
 }
+
+#[test]
+fn its_open_loop_logs_fit_a_pendulum_near_the_one_its_com_height_gives() {
+    // The paper's calibration step on the kid robot: open loop in place, forward and
+    // sideways, then `fit`. Its CoM is not quite a pendulum (compliant ankles roll the
+    // ZMP), so the misfit is far above the encoder noise; the fit used to run C to ~1e51
+    // on these logs ("104 samples with weight for 1275 parameters"). Independent check:
+    // the fitted C lies near √(g/h), h the true CoM height MuJoCo reports.
+    let dir = tempfile::tempdir().expect("temporary folder");
+    let mut paths = Vec::new();
+    let mut heights = Vec::new();
+    for (i, command) in [
+        [0.0, 0.0, 0.0],
+        [0.2, 0.0, 0.0],
+        [0.0, 0.2, 0.0],
+        [0.0, -0.2, 0.0],
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let mut scenario = Scenario::walk(command, 15.0);
+        scenario.closed_loop = false;
+        let result = run_walk(kid_dir(), &scenario, 3).expect("runs");
+        assert!(!result.summary.fell, "{command:?}: {:?}", result.summary);
+        heights.extend(result.log.iter().map(|r| r.truth.com[2]));
+        let path = dir.path().join(format!("open-loop-{i}.csv"));
+        capture_step_sim::log::write_csv(&path, &result.log).expect("writes");
+        paths.push(path);
+    }
+    let paths: Vec<&std::path::Path> = paths.iter().map(|p| p.as_path()).collect();
+    let options = capture_step_fit::FitOptions::default();
+    let report = capture_step_fit::fit_files(&paths, &options).expect("the open-loop logs fit");
+    let height = heights.iter().sum::<f64>() / heights.len() as f64;
+    let geometric = libm::sqrt(9.81 / height);
+    let c = report.c.value;
+    eprintln!(
+        "kid-size fit: C = {c:.3} ± {:.3} 1/s, √(g/h) = {geometric:.3} 1/s (h = {height:.3} m)",
+        report.c.std
+    );
+    assert!(c.is_finite() && report.c.std.is_finite() && report.c.std > 0.0);
+    assert!(c > options.c_range[0] && c < options.c_range[1], "C = {c}");
+    assert!(
+        c > 0.8 * geometric && c < 1.5 * geometric,
+        "C = {c} vs √(g/h) = {geometric}"
+    );
+    for p in [&report.alpha, &report.delta, &report.omega, &report.sigma] {
+        assert!(p.value.is_finite() && p.std.is_finite());
+    }
+}

@@ -35,6 +35,11 @@ pub struct Disturbance {
     /// The logged velocity is the true one this many rows ago (a velocity estimator's
     /// lag, e.g. 2 for the core's 5-sample window).
     pub velocity_delay_rows: usize,
+    /// A smooth motion that is not the pendulum's (amplitude m, frequency Hz), added to
+    /// both positions (x with sin, y with cos) and, differentiated, to the velocities:
+    /// a model misfit that is consistent between the channels, like a real robot's
+    /// swinging legs, far above the noise when the noise is small.
+    pub wobble: [f64; 2],
 }
 
 impl Disturbance {
@@ -48,6 +53,7 @@ impl Disturbance {
             spike_rows: 3,
             offset,
             velocity_delay_rows: 0,
+            wobble: [0.0, 0.0],
         }
     }
 
@@ -61,6 +67,7 @@ impl Disturbance {
             spike_rows: 0,
             offset: [0.0, 0.0],
             velocity_delay_rows: 0,
+            wobble: [0.0, 0.0],
         }
     }
 }
@@ -216,6 +223,16 @@ pub fn generate_scheduled(
             w.com_position[1] - w.support_foot[1] + disturbance.offset[1],
             velocity[1],
         ];
+        if disturbance.wobble[0] > 0.0 {
+            let [a, f] = disturbance.wobble;
+            let w = 2.0 * std::f64::consts::PI * f;
+            let phase = w * sim.world.time;
+            let (s, c) = (libm::sin(phase), libm::cos(phase));
+            state[0] += a * s;
+            state[1] += a * w * c;
+            state[2] += a * c;
+            state[3] -= a * w * s;
+        }
         if disturbance.position_std > 0.0 {
             state[0] += pos.sample(&mut rng);
             state[2] += pos.sample(&mut rng);
