@@ -309,7 +309,7 @@ pub fn tilt_about_support(posed: &PosedModel, roll: f32, pitch: f32, pivot: Side
 mod tests {
     use super::*;
     use crate::estimation::EstimationConfig;
-    use crate::estimation::testkit::{self, M3, V3};
+    use crate::estimation::poses::{self, M3, V3};
     use proptest::prelude::*;
 
     fn model() -> KinematicModel {
@@ -400,17 +400,18 @@ mod tests {
 
     #[test]
     fn analytic_ik_round_trips_through_forward_kinematics() {
-        // Second, independent FK path: generic 4x4-free f64 chain in the test kit.
+        // Second, independent FK path: the generic 4x4-free f64 chain of
+        // `capture_step_testkit::poses`.
         let cfg = EstimationConfig::default();
-        let geom = testkit::Geometry::from_config(&cfg);
+        let geom = poses::geometry(&cfg);
         for (i, side) in [Side::Left, Side::Right].into_iter().enumerate() {
             let sole: V3 = [0.03 - 0.02 * i as f64, -side.sign() as f64 * 0.1, -0.6];
-            let rot: M3 = testkit::mul(
-                &testkit::rz(0.2),
-                &testkit::mul(&testkit::ry(-0.1), &testkit::rx(0.05)),
+            let rot: M3 = poses::mul(
+                &poses::rz(0.2),
+                &poses::mul(&poses::ry(-0.1), &poses::rx(0.05)),
             );
-            let q = testkit::leg_ik(&geom, side, sole, &rot);
-            let (sole_fk, rot_fk) = testkit::leg_fk(&geom, side, &q);
+            let q = poses::leg_ik(&geom, side.into(), sole, &rot);
+            let (sole_fk, rot_fk) = poses::leg_fk(&geom, side.into(), &q);
             for k in 0..3 {
                 assert!((sole_fk[k] - sole[k]).abs() < 1e-9);
                 for j in 0..3 {
@@ -428,12 +429,12 @@ mod tests {
         ) {
             let cfg = EstimationConfig::default();
             let m = cfg.kinematic_model();
-            let geom = testkit::Geometry::from_config(&cfg);
+            let geom = poses::geometry(&cfg);
             let side = if right { Side::Right } else { Side::Left };
             let leg = LegJoints { hip_yaw: q[0], hip_roll: q[1], hip_pitch: q[2], knee: q[3], ankle_pitch: q[4], ankle_roll: q[5] };
             let fast = leg_forward_kinematics(&m, side, &leg);
             let q64 = q.map(f64::from);
-            let (sole, rot) = testkit::leg_fk(&geom, side, &q64);
+            let (sole, rot) = poses::leg_fk(&geom, side.into(), &q64);
             let s = fast.sole_position;
             prop_assert!((s.x as f64 - sole[0]).abs() < 5e-6);
             prop_assert!((s.y as f64 - sole[1]).abs() < 5e-6);

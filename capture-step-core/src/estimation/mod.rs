@@ -214,207 +214,74 @@ impl StateEstimator {
     }
 }
 
-/// Independent `f64` construction of robot poses for the tests: a world scene, an
-/// analytic inverse kinematics of the leg and a second, generic forward kinematics.
+/// The tests' adapter to [`capture_step_testkit::poses`], the independent `f64`
+/// construction of robot poses (world scene, analytic leg IK, generic chain FK) that
+/// this module's and [`kinematics`]' tests check the core against. That module speaks
+/// plain data only, because the core types seen through the testkit are a different
+/// copy from this crate's own; the conversions to and from this crate's types live here.
 #[cfg(test)]
-pub(crate) mod testkit {
+pub(crate) mod poses {
+    pub use capture_step_testkit::poses::*;
+
     use super::EstimationConfig;
     use crate::joints::{JointArray, LegJoints, Side};
 
-    pub type V3 = [f64; 3];
-    pub type M3 = [[f64; 3]; 3];
-
-    pub fn rx(a: f64) -> M3 {
-        let (s, c) = (libm::sin(a), libm::cos(a));
-        [[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]]
-    }
-    pub fn ry(a: f64) -> M3 {
-        let (s, c) = (libm::sin(a), libm::cos(a));
-        [[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]]
-    }
-    pub fn rz(a: f64) -> M3 {
-        let (s, c) = (libm::sin(a), libm::cos(a));
-        [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
-    }
-    pub fn mul(a: &M3, b: &M3) -> M3 {
-        let mut r = [[0.0; 3]; 3];
-        for i in 0..3 {
-            for j in 0..3 {
-                r[i][j] = (0..3).map(|k| a[i][k] * b[k][j]).sum();
-            }
-        }
-        r
-    }
-    pub fn mulv(a: &M3, v: V3) -> V3 {
-        [0, 1, 2].map(|i| a[i][0] * v[0] + a[i][1] * v[1] + a[i][2] * v[2])
-    }
-    pub fn transpose(a: &M3) -> M3 {
-        [
-            [a[0][0], a[1][0], a[2][0]],
-            [a[0][1], a[1][1], a[2][1]],
-            [a[0][2], a[1][2], a[2][2]],
-        ]
-    }
-    pub fn add(a: V3, b: V3) -> V3 {
-        [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
-    }
-    pub fn sub(a: V3, b: V3) -> V3 {
-        [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-    }
-
-    #[derive(Clone, Copy, Debug)]
-    pub struct Geometry {
-        pub thigh: f64,
-        pub shank: f64,
-        pub hip_width: f64,
-        pub hip_offset: f64,
-        pub foot_height: f64,
-        pub com_offset: (f64, f64),
-    }
-
-    impl Geometry {
-        pub fn from_config(cfg: &EstimationConfig) -> Self {
-            Geometry {
-                thigh: cfg.thigh_length as f64,
-                shank: cfg.shank_length as f64,
-                hip_width: cfg.hip_width as f64,
-                hip_offset: cfg.hip_offset_below_trunk as f64,
-                foot_height: cfg.foot_height as f64,
-                com_offset: (cfg.com_offset_x as f64, cfg.com_offset_y as f64),
-            }
-        }
-        pub fn hip(&self, side: Side) -> V3 {
-            [
-                0.0,
-                -(side.sign() as f64) * 0.5 * self.hip_width,
-                -self.hip_offset,
-            ]
-        }
-    }
-
-    /// Generic chain: one joint rotation and one link translation at a time.
-    pub fn leg_fk(g: &Geometry, side: Side, q: &[f64; 6]) -> (V3, M3) {
-        let mut r = rz(q[0]);
-        r = mul(&r, &rx(q[1]));
-        r = mul(&r, &ry(q[2]));
-        let mut p = add(g.hip(side), mulv(&r, [0.0, 0.0, -g.thigh]));
-        r = mul(&r, &ry(q[3]));
-        p = add(p, mulv(&r, [0.0, 0.0, -g.shank]));
-        r = mul(&r, &ry(q[4]));
-        r = mul(&r, &rx(q[5]));
-        p = add(p, mulv(&r, [0.0, 0.0, -g.foot_height]));
-        (p, r)
-    }
-
-    /// Analytic IK of the yaw-roll-pitch / knee / pitch-roll leg (knee bent backward).
-    /// `sole`, `rot`: foot sole centre and orientation in the trunk frame.
-    pub fn leg_ik(g: &Geometry, side: Side, sole: V3, rot: &M3) -> [f64; 6] {
-        let ankle = add(sole, mulv(rot, [0.0, 0.0, g.foot_height]));
-        let r = mulv(&transpose(rot), sub(g.hip(side), ankle));
-        let rr = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
-        let cos_knee = ((rr - g.thigh * g.thigh - g.shank * g.shank) / (2.0 * g.thigh * g.shank))
-            .clamp(-1.0, 1.0);
-        let knee = libm::acos(cos_knee);
-        let ankle_roll = libm::atan2(r[1], r[2]);
-        let ux = r[0];
-        let uz = libm::sqrt(r[1] * r[1] + r[2] * r[2]);
-        let a = g.thigh * libm::cos(knee) + g.shank;
-        let b = g.thigh * libm::sin(knee);
-        let ankle_pitch = libm::atan2(-ux, uz) - libm::atan2(b, a);
-        let hip = mul(&mul(rot, &rx(-ankle_roll)), &ry(-(knee + ankle_pitch)));
-        let hip_roll = libm::asin(hip[2][1].clamp(-1.0, 1.0));
-        let hip_pitch = libm::atan2(-hip[2][0], hip[2][2]);
-        let hip_yaw = libm::atan2(-hip[0][1], hip[1][1]);
-        [hip_yaw, hip_roll, hip_pitch, knee, ankle_pitch, ankle_roll]
-    }
-
-    /// A robot placed in the world (z up, ground z = 0).
-    #[derive(Clone, Copy, Debug)]
-    pub struct Scene {
-        /// Hip midpoint, world, m.
-        pub hip_midpoint: V3,
-        pub trunk_roll: f64,
-        pub trunk_pitch: f64,
-        pub trunk_yaw: f64,
-        /// Left and right sole centre (world, m) and orientation (foot → world).
-        pub feet: [(V3, M3); 2],
-    }
-
-    impl Scene {
-        pub fn trunk_rotation(&self) -> M3 {
-            mul(
-                &rz(self.trunk_yaw),
-                &mul(&ry(self.trunk_pitch), &rx(self.trunk_roll)),
-            )
-        }
-        fn trunk_origin(&self, g: &Geometry) -> V3 {
-            sub(
-                self.hip_midpoint,
-                mulv(&self.trunk_rotation(), [0.0, 0.0, -g.hip_offset]),
-            )
-        }
-        pub fn foot(&self, side: Side) -> (V3, M3) {
+    impl From<Side> for Leg {
+        fn from(side: Side) -> Self {
             match side {
-                Side::Left => self.feet[0],
-                Side::Right => self.feet[1],
+                Side::Left => Leg::Left,
+                Side::Right => Leg::Right,
             }
         }
-        /// The leg joint angles that realise this scene, from the analytic IK.
-        pub fn leg_angles(&self, g: &Geometry, side: Side) -> [f64; 6] {
-            let rt = transpose(&self.trunk_rotation());
-            let (sole, rot) = self.foot(side);
-            let sole_t = mulv(&rt, sub(sole, self.trunk_origin(g)));
-            let rot_t = mul(&rt, &rot);
-            leg_ik(g, side, sole_t, &rot_t)
+    }
+
+    /// The geometry of `cfg`, in `f64`.
+    pub fn geometry(cfg: &EstimationConfig) -> Geometry {
+        Geometry {
+            thigh: cfg.thigh_length as f64,
+            shank: cfg.shank_length as f64,
+            hip_width: cfg.hip_width as f64,
+            hip_offset: cfg.hip_offset_below_trunk as f64,
+            foot_height: cfg.foot_height as f64,
+            com_offset: (cfg.com_offset_x as f64, cfg.com_offset_y as f64),
         }
-        /// Joint angles as the robot would report them (f32, rad), optionally mapped.
-        pub fn joint_angles_with(&self, g: &Geometry, map: impl Fn(f64) -> f32) -> JointArray<f32> {
-            let mut q = JointArray::splat(0.0f32);
-            for side in [Side::Left, Side::Right] {
-                let a = self.leg_angles(g, side).map(&map);
-                q.set_leg(
-                    side,
-                    LegJoints {
-                        hip_yaw: a[0],
-                        hip_roll: a[1],
-                        hip_pitch: a[2],
-                        knee: a[3],
-                        ankle_pitch: a[4],
-                        ankle_roll: a[5],
-                    },
-                );
-            }
-            q
+    }
+
+    /// The joint angles of `scene` as the robot would report them (f32, rad), each
+    /// mapped through `map`; the joints other than the legs' are 0.
+    pub fn joint_angles_with(
+        scene: &Scene,
+        g: &Geometry,
+        map: impl Fn(f64) -> f32,
+    ) -> JointArray<f32> {
+        let mut q = JointArray::splat(0.0f32);
+        for side in [Side::Left, Side::Right] {
+            let a = scene.leg_angles(g, side.into()).map(&map);
+            q.set_leg(
+                side,
+                LegJoints {
+                    hip_yaw: a[0],
+                    hip_roll: a[1],
+                    hip_pitch: a[2],
+                    knee: a[3],
+                    ankle_pitch: a[4],
+                    ankle_roll: a[5],
+                },
+            );
         }
-        pub fn joint_angles(&self, g: &Geometry) -> JointArray<f32> {
-            self.joint_angles_with(g, |a| a as f32)
-        }
-        /// The tracked point (hip midpoint + trunk-frame offset), world.
-        pub fn com_reference(&self, g: &Geometry) -> V3 {
-            add(
-                self.hip_midpoint,
-                mulv(
-                    &self.trunk_rotation(),
-                    [g.com_offset.0, g.com_offset.1, 0.0],
-                ),
-            )
-        }
-        /// Ground projection of the tracked point in the footstep frame of `side`'s foot
-        /// (its ground-projected sole centre and horizontal heading).
-        pub fn com_in_footstep_frame(&self, g: &Geometry, side: Side) -> (f64, f64) {
-            let (sole, rot) = self.foot(side);
-            let d = sub(self.com_reference(g), sole);
-            let n = libm::sqrt(rot[0][0] * rot[0][0] + rot[1][0] * rot[1][0]);
-            let (c, s) = (rot[0][0] / n, rot[1][0] / n);
-            (c * d[0] + s * d[1], -s * d[0] + c * d[1])
-        }
+        q
+    }
+
+    /// [`joint_angles_with`], rounded to the nearest `f32`.
+    pub fn joint_angles(scene: &Scene, g: &Geometry) -> JointArray<f32> {
+        joint_angles_with(scene, g, |a| a as f32)
     }
 }
 
 #[cfg(test)]
 #[allow(clippy::needless_range_loop)]
 mod tests {
-    use super::testkit::{self, Geometry, Scene};
+    use super::poses::{self, Scene};
     use super::*;
     use crate::joints::JointId;
     use proptest::prelude::*;
@@ -423,7 +290,7 @@ mod tests {
     use test_std::vec::Vec as List;
 
     fn flat(x: f64, y: f64, z: f64, yaw: f64) -> ([f64; 3], [[f64; 3]; 3]) {
-        ([x, y, z], testkit::rz(yaw))
+        ([x, y, z], poses::rz(yaw))
     }
 
     /// A single-support scene: `support` flat on the ground at the origin with `yaw`,
@@ -439,9 +306,9 @@ mod tests {
         let lambda = support.sign() as f64;
         let hip_midpoint = [com.0, lambda * 0.08 + com.1, com.2];
         let sup = flat(0.0, 0.0, 0.0, yaw);
-        let swing_rot = testkit::mul(
-            &testkit::rz(yaw),
-            &testkit::mul(&testkit::ry(swing_tilt.1), &testkit::rx(swing_tilt.0)),
+        let swing_rot = poses::mul(
+            &poses::rz(yaw),
+            &poses::mul(&poses::ry(swing_tilt.1), &poses::rx(swing_tilt.0)),
         );
         let swing_pos = [
             hip_midpoint[0] + swing.0,
@@ -536,9 +403,9 @@ mod tests {
         ) {
             let support = if right { Side::Right } else { Side::Left };
             let cfg = EstimationConfig::default();
-            let g = Geometry::from_config(&cfg);
+            let g = poses::geometry(&cfg);
             let scene = standing_scene(support, yaw, (cx, cy, height), (roll, pitch, trunk_yaw + yaw), (sx, sy, lift), (swing_roll, swing_pitch));
-            let q = scene.joint_angles(&g);
+            let q = poses::joint_angles(&scene, &g);
             let mut est = StateEstimator::new(&cfg).unwrap();
             est.reset(if init_same { support } else { support.other() });
             let out = est.update(&cfg, &EstimationInput { joint_valid: &ALL_VALID,
@@ -549,11 +416,11 @@ mod tests {
             prop_assert!(out.faults.is_empty(), "{:?}", out.faults);
             prop_assert_eq!(out.support, support);
             prop_assert_eq!(out.support_exchanged, !init_same);
-            let (ex, ey) = scene.com_in_footstep_frame(&g, support);
+            let (ex, ey) = scene.com_in_footstep_frame(&g, support.into());
             prop_assert!((out.com.x as f64 - ex).abs() < 2e-5, "x {} vs {}", out.com.x, ex);
             prop_assert!((out.com.y as f64 - ey).abs() < 2e-5, "y {} vs {}", out.com.y, ey);
             // Foot height difference = the swing sole height of the construction.
-            let swing_z = scene.foot(support.other()).0[2];
+            let swing_z = scene.foot(support.other().into()).0[2];
             prop_assert!((out.foot_height_difference as f64 - swing_z).abs() < 2e-5);
         }
     }
@@ -598,7 +465,7 @@ mod tests {
     /// Runs the swaying scene; returns per tick (estimated v, true v at the window centre).
     fn run_sway(quantise: bool, attitude_noise: f64) -> List<([f64; 2], [f64; 2])> {
         let cfg = EstimationConfig::default();
-        let g = Geometry::from_config(&cfg);
+        let g = poses::geometry(&cfg);
         let count = 2.0 * core::f64::consts::PI / 4096.0;
         let mut rng = XorShift(0x9e37_79b9);
         let mut est = StateEstimator::new(&cfg).unwrap();
@@ -608,9 +475,9 @@ mod tests {
             let t = k as f64 * DT;
             let scene = swaying_scene(t);
             let q = if quantise {
-                scene.joint_angles_with(&g, |a| (libm::round(a / count) * count) as f32)
+                poses::joint_angles_with(&scene, &g, |a| (libm::round(a / count) * count) as f32)
             } else {
-                scene.joint_angles(&g)
+                poses::joint_angles(&scene, &g)
             };
             let roll = scene.trunk_roll + attitude_noise * rng.next_unit();
             let pitch = scene.trunk_pitch + attitude_noise * rng.next_unit();
@@ -631,8 +498,8 @@ mod tests {
             if k >= cfg.velocity_window {
                 let h = 1e-6;
                 let tc = t - lag;
-                let a = swaying_scene(tc - h).com_in_footstep_frame(&g, Side::Left);
-                let b = swaying_scene(tc + h).com_in_footstep_frame(&g, Side::Left);
+                let a = swaying_scene(tc - h).com_in_footstep_frame(&g, Side::Left.into());
+                let b = swaying_scene(tc + h).com_in_footstep_frame(&g, Side::Left.into());
                 let truth = [(b.0 - a.0) / (2.0 * h), (b.1 - a.1) / (2.0 * h)];
                 out.push(([e.com.vx as f64, e.com.vy as f64], truth));
             }
@@ -746,8 +613,8 @@ mod tests {
             from[1] + (to[1] - from[1]) * m,
             0.04 * libm::sin(core::f64::consts::PI * s),
         ];
-        let swing = (swing_pos, testkit::rz(from_yaw + (to_yaw - from_yaw) * m));
-        let sup = (sup_pos, testkit::rz(sup_yaw));
+        let swing = (swing_pos, poses::rz(from_yaw + (to_yaw - from_yaw) * m));
+        let sup = (sup_pos, poses::rz(sup_yaw));
         let heading = 0.04 * (t / STEP_TIME - 0.5);
         let along = 0.2 * t - 0.05;
         let sway = 0.03 * libm::sin(core::f64::consts::PI * t / STEP_TIME);
@@ -775,7 +642,7 @@ mod tests {
     #[test]
     fn no_velocity_spike_across_support_exchanges() {
         let cfg = EstimationConfig::default();
-        let g = Geometry::from_config(&cfg);
+        let g = poses::geometry(&cfg);
         let mut est = StateEstimator::new(&cfg).unwrap();
         est.reset(Side::Left);
         let lag = (cfg.velocity_window as f64 - 1.0) / 2.0 * DT;
@@ -787,7 +654,7 @@ mod tests {
         for k in 1..=ticks {
             let t = k as f64 * DT + 1e-9;
             let (scene, world_support) = walking_scene(t);
-            let q = scene.joint_angles(&g);
+            let q = poses::joint_angles(&scene, &g);
             let e = est.update(
                 &cfg,
                 &EstimationInput {
@@ -819,7 +686,7 @@ mod tests {
                 let b = walking_scene(tc + h).0;
                 // True velocity of the CoM point in the (world-fixed) frame of the
                 // current support foot.
-                let cur = scene.foot(s);
+                let cur = scene.foot(s.into());
                 let (fa, fb) = (
                     Scene {
                         feet: [cur, cur],
@@ -830,8 +697,8 @@ mod tests {
                         ..b
                     },
                 );
-                let pa = fa.com_in_footstep_frame(&g, s);
-                let pb = fb.com_in_footstep_frame(&g, s);
+                let pa = fa.com_in_footstep_frame(&g, s.into());
+                let pb = fb.com_in_footstep_frame(&g, s.into());
                 let truth = [(pb.0 - pa.0) / (2.0 * h), (pb.1 - pa.1) / (2.0 * h)];
                 let err = (e.com.vx as f64 - truth[0])
                     .abs()
@@ -859,7 +726,7 @@ mod tests {
 
     fn nominal_input_scene() -> (EstimationConfig, JointArray<f32>, ImuReading) {
         let cfg = EstimationConfig::default();
-        let g = Geometry::from_config(&cfg);
+        let g = poses::geometry(&cfg);
         let scene = standing_scene(
             Side::Left,
             0.1,
@@ -870,7 +737,7 @@ mod tests {
         );
         (
             cfg,
-            scene.joint_angles(&g),
+            poses::joint_angles(&scene, &g),
             ImuReading::Attitude {
                 roll: 0.05,
                 pitch: 0.1,
@@ -1055,7 +922,7 @@ mod tests {
 
         // A CoM moving at constant speed after a time jump: the velocity is right
         // again as soon as two samples exist (no huge derivative from the jump).
-        let g = Geometry::from_config(&cfg);
+        let g = poses::geometry(&cfg);
         let mut est = StateEstimator::new(&cfg).unwrap();
         for k in 0..20 {
             let t = k as f64 * 0.01;
@@ -1067,7 +934,7 @@ mod tests {
                 (0.0, 0.0, 0.03),
                 (0.0, 0.0),
             );
-            let q = scene.joint_angles(&g);
+            let q = poses::joint_angles(&scene, &g);
             let dt = if k == 10 { 0.5 } else { 0.01 };
             let e = est.update(
                 &cfg,
