@@ -473,7 +473,7 @@ fn run(cli: Cli) -> Result<(), SimError> {
             let segments = schedule
                 .as_ref()
                 .map(|s| segment_results(s, &result.log, settle, result.summary.fell_at_s));
-            let steps = footsteps(&result.log, &robot.config.footstep.shape());
+            let steps = footsteps(&result.log, &robot.config.footstep);
             let output = WalkOutput {
                 summary: &result.summary,
                 segments,

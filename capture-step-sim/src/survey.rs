@@ -140,7 +140,7 @@ pub fn thread_pool(threads: usize) -> Result<rayon::ThreadPool, SimError> {
 /// Runs one scenario and condenses it into a [`RunResult`].
 pub fn rollout(robot: &Robot, scenario: &Scenario, seed: u64) -> Result<RunResult, SimError> {
     let result = run_robot(robot, scenario, seed, |_, _| Ok(()))?;
-    let steps = footsteps(&result.log, &robot.config.footstep.shape());
+    let steps = footsteps(&result.log, &robot.config.footstep);
     Ok(RunResult {
         command: scenario.command,
         seed,
