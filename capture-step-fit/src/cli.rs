@@ -50,6 +50,11 @@ pub struct FitArgs {
     /// Seconds of each log the plot shows (from its first fitted step).
     #[arg(long, default_value_t = 5.0)]
     pub plot_seconds: f64,
+    /// Fit one pendulum constant per axis (sagittal C_x, lateral C_y) instead of one C
+    /// for both; writes `footstep.pendulum_constant` = C_y and
+    /// `footstep.sagittal_pendulum_constant` = C_x, and the report's `C_x`.
+    #[arg(long)]
+    pub per_axis_pendulum: bool,
 }
 
 /// Runs the fit as the command line asks: reads the logs, fits, writes the outputs and
@@ -62,6 +67,7 @@ pub fn run(args: &FitArgs) -> Result<bool, crate::FitError> {
         min_steps_per_command: args.min_steps_per_command,
         velocity_delay: args.velocity_delay,
         residual_samples: args.residual_samples,
+        per_axis_pendulum: args.per_axis_pendulum,
         ..FitOptions::default()
     };
     let base = match &args.base {
@@ -104,7 +110,13 @@ pub fn run(args: &FitArgs) -> Result<bool, crate::FitError> {
     let e = |name: &str, est: &crate::Estimate, unit: &str| {
         println!("{name:<7} = {:>9.5} ± {:.5} {unit}", est.value, est.std);
     };
-    e("C", &report.c, "1/s");
+    match &report.c_x {
+        Some(c_x) => {
+            e("C_x", c_x, "1/s");
+            e("C_y", &report.c, "1/s");
+        }
+        None => e("C", &report.c, "1/s"),
+    }
     e("alpha", &report.alpha, "m");
     e("delta", &report.delta, "m");
     e("omega", &report.omega, "m");
@@ -151,29 +163,36 @@ pub fn run(args: &FitArgs) -> Result<bool, crate::FitError> {
         }
     }
     let p = &report.prediction;
-    let q = crate::prediction_error(
+    let sagittal = base.footstep.sagittal_pendulum_constant;
+    let q = crate::predict::prediction_error_with(
         &logs,
         &report,
         base.footstep.pendulum_constant as f64,
+        (sagittal != 0.0).then_some(sagittal as f64),
         [0.0, 0.0],
     );
     for (name, e) in [("fitted", p), ("base", &q)] {
+        let constants = match e.sagittal_pendulum_constant {
+            Some(c_x) => format!("C_x = {c_x:.4}, C_y = {:.4}", e.pendulum_constant),
+            None => format!("C = {:.4}", e.pendulum_constant),
+        };
         println!(
-            "end-of-step prediction, {name} C = {:.4}: RMSE position x {:.4} y {:.4} m, velocity x {:.4} y {:.4} m/s ({} steps)",
-            e.pendulum_constant,
-            e.position_rmse[0],
-            e.position_rmse[1],
-            e.velocity_rmse[0],
-            e.velocity_rmse[1],
-            e.steps
+            "end-of-step prediction, {name} {constants}: RMSE position x {:.4} y {:.4} m, velocity x {:.4} y {:.4} m/s ({} steps)",
+            e.position_rmse[0], e.position_rmse[1], e.velocity_rmse[0], e.velocity_rmse[1], e.steps
         );
     }
     match valid {
         Ok(()) => Ok(true),
         Err(err) => {
+            let advice = if err.parameter == "footstep.sagittal_pendulum_constant" {
+                "the fitted sagittal C_x is outside the controller's range: check the \
+                 forward/backward logs, or fit one C (without --per-axis-pendulum)"
+            } else {
+                "adjust that parameter of the base configuration"
+            };
             eprintln!(
                 "warning: the fitted configuration does not validate ({err}); it was written \
-                 anyway: adjust that parameter of the base configuration"
+                 anyway: {advice}"
             );
             Ok(false)
         }

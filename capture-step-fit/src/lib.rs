@@ -29,11 +29,16 @@
 //!    start state per step and axis, to the positions *and* velocities (Eqs. 14–15) —
 //!    see [`pendulum`] for the model, the variable-projection
 //!    Levenberg–Marquardt solver and the robust weighting (Huber, then Tukey's
-//!    bisquare; the spikes of the first ticks after an exchange get weight 0).
+//!    bisquare; the spikes of the first ticks after an exchange get weight 0). With
+//!    [`FitOptions::per_axis_pendulum`] (`--per-axis-pendulum`) each axis gets its own
+//!    C — sagittal C_x, lateral C_y, the core's `footstep.sagittal_pendulum_constant`
+//!    and `footstep.pendulum_constant` (docs/paper-notes.md, N12) — for robots whose
+//!    sagittal CoM does not swing like the lateral pendulum; every later step then
+//!    uses each axis's own C (α the lateral C_y).
 //! 3. Find every step's exchange instant and end-of-step state, and fit α, δ, ω, σ
 //!    to them across commands (see [`reference`](mod@crate::reference)).
-//! 4. Uncertainties: C and b from the Gauss–Newton covariance s²(J̃ᵀJ̃)⁻¹ at the
-//!    solution (J̃ the projected Jacobian, s² the residual variance of the
+//! 4. Uncertainties: C (or C_x and C_y) and b from the Gauss–Newton covariance
+//!    s²(J̃ᵀJ̃)⁻¹ at the solution (J̃ the projected Jacobian, s² the residual variance of the
 //!    standardised weighted residuals); α, δ, ω, σ from the scatter of the per-step
 //!    values about their fitted relation (OLS covariance scaled by the residual
 //!    variance), plus C's and b's covariance propagated through them by central
@@ -44,8 +49,10 @@
 //!
 //! # Outputs
 //! [`FitReport`] serialises to the JSON report (`C`, `alpha`, `delta`, `omega`,
-//! `sigma` each `{"value", "std"}`); [`fitted_config`] and [`config_toml`] give the
+//! `sigma` each `{"value", "std"}`; per axis `C` is the lateral C_y and `C_x` is added,
+//! absent otherwise); [`fitted_config`] and [`config_toml`] give the
 //! whole `capture_step_core::Config` (base configuration with `footstep.pendulum_constant`,
+//! `sagittal_pendulum_constant` (0, or C_x per axis),
 //! `lateral_apex_distance`, `min_lateral_exchange`, `max_lateral_exchange`,
 //! `sagittal_exchange` and `estimation.com_offset_x/y` replaced) as TOML that
 //! `toml::from_str::<capture_step_core::Config>` reads as it is; [`write_outputs`]
@@ -71,7 +78,6 @@ pub use predict::{PredictionError, prediction_error};
 pub use realisation::{Realisation, scale_swing_gains};
 pub use reference::Estimate;
 
-use nalgebra::Matrix3;
 use std::path::Path;
 
 /// Options of the fit. [`Default`] is what the command-line tool uses.
@@ -95,6 +101,13 @@ pub struct FitOptions {
     pub c_range: [f64; 2],
     /// Include every row's residuals in the report (large). Default false.
     pub residual_samples: bool,
+    /// Fit one pendulum constant per axis, C_x (sagittal) and C_y (lateral), instead
+    /// of the paper's one C for both (docs/paper-notes.md, N12). The axes then
+    /// decouple: each has its own (ln C_a, b_a) and its steps' start states, each C
+    /// its own grid start (scored by that axis's channels) and uncertainty, both kept
+    /// inside `c_range`. The report then has `c` = C_y and `c_x` = C_x. Default false:
+    /// one C, bit for bit the fit without this option.
+    pub per_axis_pendulum: bool,
 }
 
 impl Default for FitOptions {
@@ -107,6 +120,7 @@ impl Default for FitOptions {
             velocity_delay: 0.0,
             c_range: [0.3, 30.0],
             residual_samples: false,
+            per_axis_pendulum: false,
         }
     }
 }
@@ -226,12 +240,21 @@ pub struct Summary {
 
 /// Everything the fit found. Serialised (serde) this is the JSON report: the
 /// top-level keys `C`, `alpha`, `delta`, `omega`, `sigma` are each
-/// `{"value": …, "std": …}` (std = 1σ standard uncertainty; units 1/s and m).
+/// `{"value": …, "std": …}` (std = 1σ standard uncertainty; units 1/s and m). With
+/// [`FitOptions::per_axis_pendulum`], `C` is the lateral C_y (the core's
+/// `footstep.pendulum_constant`) and the key `C_x` (same form) the sagittal one (the
+/// core's `footstep.sagittal_pendulum_constant`); without it `C` is the one C of both
+/// axes and `C_x` is absent.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct FitReport {
-    /// C of ẍ = C²x, 1/s.
+    /// C of ẍ = C²x, 1/s: both axes', or the lateral axis's (C_y) if the fit was per
+    /// axis.
     #[serde(rename = "C")]
     pub c: Estimate,
+    /// The sagittal C_x, 1/s, if the fit was per axis ([`FitOptions::per_axis_pendulum`]);
+    /// `None` (absent from the JSON) otherwise.
+    #[serde(rename = "C_x", skip_serializing_if = "Option::is_none")]
+    pub c_x: Option<Estimate>,
     /// α, lateral apex distance, m.
     pub alpha: Estimate,
     /// δ, minimal lateral support-exchange distance, m.
@@ -258,6 +281,14 @@ pub struct FitReport {
     pub realised_footstep: Option<Realisation>,
     /// Every step.
     pub steps: Vec<StepReport>,
+}
+
+impl FitReport {
+    /// The fitted pendulum constants (C_x, C_y), 1/s: `[c, c]` unless the fit was per
+    /// axis.
+    pub fn pendulum_constants(&self) -> [f64; 2] {
+        [self.c_x.unwrap_or(self.c).value, self.c.value]
+    }
 }
 
 /// The units of the report's parameters.
@@ -328,7 +359,7 @@ pub fn fit_logs(logs: &[Log], options: &FitOptions) -> Result<FitReport, FitErro
         .map(|s| pendulum::StepData::new(s, &logs[s.log]))
         .collect();
     let fit = pendulum::fit(&data, options)?;
-    let c = libm::exp(fit.shared[0]);
+    let layout = fit.params.layout;
     // A step left out of the shared fit gives no apex and no endpoint.
     let mask = |mut ends: Vec<reference::StepEnd>| {
         for (e, rejected) in ends.iter_mut().zip(&fit.step_rejected) {
@@ -339,25 +370,30 @@ pub fn fit_logs(logs: &[Log], options: &FitOptions) -> Result<FitReport, FitErro
         }
         ends
     };
-    let ends = mask(reference::step_ends(c, &steps, &fit.starts, logs));
+    let ends = mask(reference::step_ends(
+        fit.params.pendulum_constants(),
+        &steps,
+        &fit.starts,
+        logs,
+    ));
     let values = reference::estimate(&steps, &ends)?;
 
-    // Propagate the covariance of (ln C, b_x, b_y) through α, δ, ω, σ.
-    let h = [1e-5, 1e-5, 1e-5];
-    let mut gradient = [[0.0f64; 3]; 4];
-    for j in 0..3 {
+    // Propagate the covariance of θ (ln C and b per axis) through α, δ, ω, σ.
+    let h = 1e-5;
+    let mut gradient = nalgebra::DMatrix::<f64>::zeros(4, layout.parameters());
+    for j in 0..layout.parameters() {
         let eval = |sign: f64| -> Result<[f64; 4], FitError> {
-            let mut shared = fit.shared;
-            shared[j] += sign * h[j];
+            let mut params = fit.params;
+            params.theta[j] += sign * h;
             let starts = pendulum::solve_starts(
                 &data,
-                &shared,
+                &params,
                 &fit.weights,
                 &fit.scales,
                 options.velocity_delay,
             );
             let ends = mask(reference::step_ends(
-                libm::exp(shared[0]),
+                params.pendulum_constants(),
                 &steps,
                 &starts,
                 logs,
@@ -366,30 +402,42 @@ pub fn fit_logs(logs: &[Log], options: &FitOptions) -> Result<FitReport, FitErro
         };
         let (plus, minus) = (eval(1.0)?, eval(-1.0)?);
         for p in 0..4 {
-            gradient[p][j] = (plus[p] - minus[p]) / (2.0 * h[j]);
+            gradient[(p, j)] = (plus[p] - minus[p]) / (2.0 * h);
         }
     }
-    let cov: Matrix3<f64> = fit.covariance;
+    let cov = &fit.covariance;
     let estimate = |p: usize| {
-        let g = nalgebra::Vector3::from(gradient[p]);
-        let propagated = (g.transpose() * cov * g)[(0, 0)];
+        let g = gradient.row(p).transpose();
+        let propagated = (g.transpose() * cov * &g)[(0, 0)];
         Estimate {
             value: values.values[p],
             std: libm::sqrt((values.variances[p] + propagated).max(0.0)),
         }
     };
     let [alpha, delta, omega, sigma] = [estimate(0), estimate(1), estimate(2), estimate(3)];
-    let report_c = Estimate {
-        value: c,
-        std: c * libm::sqrt(cov[(0, 0)].max(0.0)),
+    // C_a = exp(ln C_a): std(C_a) = C_a·std(ln C_a).
+    let pendulum_constant = |axis: usize| {
+        let (c, i) = (fit.params.c(axis), layout.ln_c(axis));
+        Estimate {
+            value: c,
+            std: c * libm::sqrt(cov[(i, i)].max(0.0)),
+        }
     };
-    let offset = |i: usize| Estimate {
-        value: fit.shared[i],
-        std: libm::sqrt(cov[(i, i)].max(0.0)),
+    let report_c = pendulum_constant(1);
+    let report_c_x = (layout == pendulum::Layout::PerAxis).then(|| pendulum_constant(0));
+    let offset = |axis: usize| {
+        let i = layout.b(axis);
+        Estimate {
+            value: fit.params.b(axis),
+            std: libm::sqrt(cov[(i, i)].max(0.0)),
+        }
     };
+    let c_x = report_c_x.map_or([0.0; 2], |e| [e.value, e.std]);
     let all = [
         report_c.value,
         report_c.std,
+        c_x[0],
+        c_x[1],
         alpha.value,
         alpha.std,
         delta.value,
@@ -462,13 +510,14 @@ pub fn fit_logs(logs: &[Log], options: &FitOptions) -> Result<FitReport, FitErro
     });
     let mut report = FitReport {
         c: report_c,
+        c_x: report_c_x,
         alpha,
         delta,
         omega,
         sigma,
         com_offset: ComOffset {
-            x: offset(1),
-            y: offset(2),
+            x: offset(0),
+            y: offset(1),
         },
         units: Units {
             c: "1/s",
@@ -501,8 +550,9 @@ pub fn fit_logs(logs: &[Log], options: &FitOptions) -> Result<FitReport, FitErro
             })
             .collect(),
         prediction: PredictionError {
-            pendulum_constant: c,
-            offset: [fit.shared[1], fit.shared[2]],
+            pendulum_constant: report_c.value,
+            sagittal_pendulum_constant: None,
+            offset: [fit.params.b(0), fit.params.b(1)],
             position_rmse: [0.0; 2],
             velocity_rmse: [0.0; 2],
             steps: 0,
@@ -510,13 +560,23 @@ pub fn fit_logs(logs: &[Log], options: &FitOptions) -> Result<FitReport, FitErro
         realised_footstep,
         steps: step_reports,
     };
-    report.prediction = prediction_error(logs, &report, c, [fit.shared[1], fit.shared[2]]);
+    report.prediction = predict::prediction_error_with(
+        logs,
+        &report,
+        report_c.value,
+        report_c_x.map(|e| e.value),
+        [fit.params.b(0), fit.params.b(1)],
+    );
     Ok(report)
 }
 
 /// The controller configuration with the fitted parameters: `base` with
 /// `footstep.pendulum_constant` = C for both axes (the paper's one pendulum;
-/// `footstep.sagittal_pendulum_constant` = 0), `footstep.lateral_apex_distance` = α,
+/// `footstep.sagittal_pendulum_constant` = 0) or, if the fit was per axis
+/// ([`FitOptions::per_axis_pendulum`]), `footstep.pendulum_constant` = C_y (lateral)
+/// and `footstep.sagittal_pendulum_constant` = C_x (a C_x outside the core's
+/// [0.5, 20] gives a configuration that does not validate, the error naming
+/// `footstep.sagittal_pendulum_constant`), `footstep.lateral_apex_distance` = α,
 /// `footstep.min_lateral_exchange` = δ, `footstep.max_lateral_exchange` = ω,
 /// `footstep.sagittal_exchange` = σ and, if `correct_com_offset`,
 /// `estimation.com_offset_x/y` reduced by the fitted offset b (so that the estimated
@@ -530,7 +590,7 @@ pub fn fitted_config(
     let mut config = *base;
     let f = &mut config.footstep;
     f.pendulum_constant = report.c.value as f32;
-    f.sagittal_pendulum_constant = 0.0;
+    f.sagittal_pendulum_constant = report.c_x.map_or(0.0, |c_x| c_x.value as f32);
     f.lateral_apex_distance = report.alpha.value as f32;
     f.min_lateral_exchange = report.delta.value as f32;
     f.max_lateral_exchange = report.omega.value as f32;
@@ -674,8 +734,14 @@ pub fn write_outputs(
     };
     let (toml_path, json_path) = (options.toml, options.json);
     if let Some(path) = toml_path {
+        let sagittal = report.c_x.map_or(String::new(), |c_x| {
+            format!(
+                "# C_x = {:.5} ± {:.5} 1/s (sagittal; C is the lateral C_y).\n",
+                c_x.value, c_x.std
+            )
+        });
         let text = format!(
-            "# Fitted by capture-step-fit from {}.\n# C = {:.5} ± {:.5} 1/s, alpha = {:.5} ± {:.5} m, delta = {:.5} ± {:.5} m,\n# omega = {:.5} ± {:.5} m, sigma = {:.5} ± {:.5} m.\n{}",
+            "# Fitted by capture-step-fit from {}.\n{sagittal}# C = {:.5} ± {:.5} 1/s, alpha = {:.5} ± {:.5} m, delta = {:.5} ± {:.5} m,\n# omega = {:.5} ± {:.5} m, sigma = {:.5} ± {:.5} m.\n{}",
             report.summary.logs.join(", "),
             report.c.value,
             report.c.std,

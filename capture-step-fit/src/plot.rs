@@ -19,10 +19,10 @@ const REJECTED: RGBColor = RGBColor(214, 40, 40);
 
 /// The fitted pendulum of `step` at time `t`: (x, ẋ, y, ẏ) in the log's frame.
 fn model(report: &FitReport, step: &StepReport, t: f64) -> [f64; 4] {
-    let c = report.c.value;
+    let c = report.pendulum_constants();
     let s = step.state_at_t_ref;
-    let x = lipm(c, [s[0], s[1]], t - step.t_ref);
-    let y = lipm(c, [s[2], s[3]], t - step.t_ref);
+    let x = lipm(c[0], [s[0], s[1]], t - step.t_ref);
+    let y = lipm(c[1], [s[2], s[3]], t - step.t_ref);
     [
         x[0] + report.com_offset.x.value,
         x[1],
@@ -74,12 +74,13 @@ pub fn plot_log(report: &FitReport, log: &Log, path: &Path, seconds: f64) -> Res
     }
     let root = SVGBackend::new(path, (1200, 1000)).into_drawing_area();
     root.fill(&WHITE).map_err(plot_error)?;
+    let constants = match report.c_x {
+        Some(c_x) => format!("C_x = {:.3}, C_y = {:.3} 1/s", c_x.value, report.c.value),
+        None => format!("C = {:.3} 1/s", report.c.value),
+    };
     let root = root
         .titled(
-            &format!(
-                "{}: CoM and fitted pendulum (C = {:.3} 1/s)",
-                log.name, report.c.value
-            ),
+            &format!("{}: CoM and fitted pendulum ({constants})", log.name),
             ("sans-serif", 20),
         )
         .map_err(plot_error)?;

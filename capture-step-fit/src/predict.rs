@@ -1,7 +1,7 @@
 //! How well a pendulum predicts the end of each step from its start (issue 9, "what
 //! must be shown" 2): for every fitted step, the observed CoM state on its first row
-//! is propagated with the LIPM (Eqs. 14–15, constant C, pendulum base at the CoM
-//! offset) to the time of its last row and compared with the observed state there.
+//! is propagated with the LIPM (Eqs. 14–15, constant C — or one per axis, C_x and C_y —
+//! pendulum base at the CoM offset) to the time of its last row and compared with the observed state there.
 //!
 //! Rows whose residual against the fitted pendulum exceeds Tukey's cut-off in any
 //! channel (the spikes after an exchange) are skipped: the first and last rows used are
@@ -15,8 +15,13 @@ use crate::{FitReport, StepReport};
 /// The prediction error of one pendulum over all steps.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct PredictionError {
-    /// The pendulum constant used, 1/s.
+    /// The pendulum constant used, 1/s: both axes', or the lateral one if
+    /// `sagittal_pendulum_constant` is set.
     pub pendulum_constant: f64,
+    /// The sagittal pendulum constant used, 1/s, if the sagittal axis had its own
+    /// (absent from the JSON otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sagittal_pendulum_constant: Option<f64>,
     /// The pendulum base (CoM offset) used, m.
     pub offset: [f64; 2],
     /// RMS over steps of the end-of-step position error, per axis (x, y), m.
@@ -28,10 +33,10 @@ pub struct PredictionError {
 }
 
 fn clean(report: &FitReport, step: &StepReport, t: f64, com: &[f64; 4]) -> bool {
-    let c = report.c.value;
+    let c = report.pendulum_constants();
     let s = step.state_at_t_ref;
-    let x = lipm(c, [s[0], s[1]], t - step.t_ref);
-    let y = lipm(c, [s[2], s[3]], t - step.t_ref);
+    let x = lipm(c[0], [s[0], s[1]], t - step.t_ref);
+    let y = lipm(c[1], [s[2], s[3]], t - step.t_ref);
     let model = [
         x[0] + report.com_offset.x.value,
         x[1],
@@ -47,15 +52,31 @@ fn clean(report: &FitReport, step: &StepReport, t: f64, com: &[f64; 4]) -> bool 
     (0..4).all(|ch| ((com[ch] - model[ch]) / scales[ch]).abs() < TUKEY_C)
 }
 
-/// The prediction error of the pendulum (C = `pendulum_constant`, base at `offset`)
-/// over the steps of `report` (fitted from `logs`).
+/// The prediction error of the pendulum (C = `pendulum_constant` on both axes, base
+/// at `offset`) over the steps of `report` (fitted from `logs`).
 pub fn prediction_error(
     logs: &[Log],
     report: &FitReport,
     pendulum_constant: f64,
     offset: [f64; 2],
 ) -> PredictionError {
-    let c = pendulum_constant;
+    prediction_error_with(logs, report, pendulum_constant, None, offset)
+}
+
+/// [`prediction_error`] with a sagittal pendulum constant of its own, as the core's
+/// configuration has them: `pendulum_constant` is C_y (and C_x if
+/// `sagittal_pendulum_constant` is `None`), `sagittal_pendulum_constant` C_x.
+pub fn prediction_error_with(
+    logs: &[Log],
+    report: &FitReport,
+    pendulum_constant: f64,
+    sagittal_pendulum_constant: Option<f64>,
+    offset: [f64; 2],
+) -> PredictionError {
+    let c = [
+        sagittal_pendulum_constant.unwrap_or(pendulum_constant),
+        pendulum_constant,
+    ];
     let mut sums = [0.0f64; 4];
     let mut steps = 0usize;
     for step in &report.steps {
@@ -72,11 +93,11 @@ pub fn prediction_error(
             continue;
         };
         let t = last.time - first.time;
-        if t <= 0.0 || !(c > 0.0 && c.is_finite()) {
+        if t <= 0.0 || !c.iter().all(|c| *c > 0.0 && c.is_finite()) {
             continue;
         }
-        let x = lipm(c, [first.com[0] - offset[0], first.com[1]], t);
-        let y = lipm(c, [first.com[2] - offset[1], first.com[3]], t);
+        let x = lipm(c[0], [first.com[0] - offset[0], first.com[1]], t);
+        let y = lipm(c[1], [first.com[2] - offset[1], first.com[3]], t);
         let err = [
             x[0] + offset[0] - last.com[0],
             y[0] + offset[1] - last.com[2],
@@ -91,7 +112,8 @@ pub fn prediction_error(
     let n = steps.max(1) as f64;
     let r = |i: usize| libm::sqrt(sums[i] / n);
     PredictionError {
-        pendulum_constant: c,
+        pendulum_constant,
+        sagittal_pendulum_constant,
         offset,
         position_rmse: [r(0), r(1)],
         velocity_rmse: [r(2), r(3)],

@@ -7,8 +7,9 @@
 //! searched within [last row of k, first row of k+1]. The end-of-step state of step k
 //! is its pendulum at t*_k, relative to the pendulum base.
 //!
-//! - α: the (robust) mean lateral apex distance √(p0² − (v0/C)²) of the steps' lateral orbits
-//!   (Eq. 18: the apex of an orbit of energy E lies at √(−2E)/C).
+//! - α: the (robust) mean lateral apex distance √(p0² − (v0/C_y)²) of the steps' lateral
+//!   orbits (Eq. 18: the apex of an orbit of energy E lies at √(−2E)/C); C_y is the one
+//!   C, or the lateral one if the fit is per axis.
 //! - δ, ω: (robust) linear least squares of the lateral exchange distance λ·y(t*) =
 //!   δ + u·(ω − δ), u = |V̌_y| on a leading step (λ = sgn V̌_y), 0 otherwise (Eq. 21).
 //! - σ: (robust) least squares through the origin of the sagittal exchange location
@@ -34,16 +35,17 @@ pub(crate) struct Endpoint {
     pub state: [f64; 4],
 }
 
-/// The exchange time between step `k` (ending) and `next`, by velocity continuity.
+/// The exchange time between step `k` (ending) and `next`, by velocity continuity;
+/// `c` = (C_x, C_y).
 pub(crate) fn exchange(
-    c: f64,
+    c: [f64; 2],
     k: (&Step, &[AxisStart; 2]),
     next: (&Step, &[AxisStart; 2]),
     window: (f64, f64),
 ) -> Endpoint {
     let eval = |(step, st): (&Step, &[AxisStart; 2]), t: f64| {
-        let x = lipm(c, st[0], t - step.t_ref);
-        let y = lipm(c, st[1], t - step.t_ref);
+        let x = lipm(c[0], st[0], t - step.t_ref);
+        let y = lipm(c[1], st[1], t - step.t_ref);
         [x[0], x[1], y[0], y[1]]
     };
     let mut t = 0.5 * (window.0 + window.1);
@@ -51,8 +53,8 @@ pub(crate) fn exchange(
         let a = eval(k, t);
         let b = eval(next, t);
         let dv = [a[1] - b[1], a[3] - b[3]];
-        // d(Δv)/dt = C²·Δp.
-        let da = [c * c * (a[0] - b[0]), c * c * (a[2] - b[2])];
+        // d(Δv_a)/dt = C_a²·Δp_a.
+        let da = [c[0] * c[0] * (a[0] - b[0]), c[1] * c[1] * (a[2] - b[2])];
         let norm = da[0] * da[0] + da[1] * da[1];
         if norm <= 1e-12 {
             break;
@@ -91,9 +93,10 @@ pub(crate) struct StepEnd {
     pub end: Option<Endpoint>,
 }
 
-/// Computes every usable step's apex and endpoint for shared parameters (C, b).
+/// Computes every usable step's apex and endpoint for the pendulum constants
+/// `c` = (C_x, C_y) (the apex is lateral: it uses C_y).
 pub(crate) fn step_ends(
-    c: f64,
+    c: [f64; 2],
     steps: &[Step],
     starts: &[[AxisStart; 2]],
     logs: &[Log],
@@ -104,7 +107,7 @@ pub(crate) fn step_ends(
         .map(|(k, step)| {
             let lambda = step.support as f64;
             let [p0, v0] = starts[k][1];
-            let q = p0 * p0 - (v0 / c) * (v0 / c);
+            let q = p0 * p0 - (v0 / c[1]) * (v0 / c[1]);
             let apex = (q > 0.0 && lambda * p0 > 0.0).then(|| libm::sqrt(q));
             let end = step.next.map(|n| {
                 let samples = &logs[step.log].samples;

@@ -4,14 +4,18 @@
 //! parameters) with a perfect sensor, so its CoM follows the LIPM about the support
 //! ankle exactly; the log then gets its own measurement noise, outlier spikes and a
 //! constant CoM offset, none of which the walker sees.
+//!
+//! A configuration with `sagittal_pendulum_constant` ≠ 0 walks a world whose axes have
+//! their own pendulum constants ([`SagittalWorld`]): the pendulum world itself has one
+//! C for both axes.
 #![allow(dead_code)]
 
-use capture_step::pendulum_world::WorldLimits;
 use capture_step::pendulum_world::experiment::{Simulation, WalkerKind};
-use capture_step::pendulum_world::walkers::{OpenLoopWalker, Sensor, Walker};
-use capture_step_core::footstep::FootstepConfig;
+use capture_step::pendulum_world::walkers::{Measurement, OpenLoopWalker, Sensor, Walker};
+use capture_step::pendulum_world::{PendulumWorld, TickReport, WorldCommand, WorldLimits};
+use capture_step_core::footstep::{FootstepConfig, FootstepInput, lipm};
 use capture_step_core::joints::Side;
-use capture_step_core::types::Command;
+use capture_step_core::types::{ComState, Command, Zmp};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};
@@ -104,6 +108,107 @@ pub fn far_config() -> FootstepConfig {
     }
 }
 
+/// The sagittal axis of a world with one pendulum constant per axis.
+///
+/// The pendulum world has one C for both axes, but its axes never interact: each
+/// propagates on its own about its own ZMP coordinate (`propagate_axis`), the
+/// footstep is clipped per axis, and the exchange instant depends only on the
+/// commanded step time and the time in step. So a second world with C = C_x, driven by
+/// the same commands, exchanges on the same ticks, and after every tick the main
+/// world (C = C_y) takes over its sagittal state and it takes over the main world's
+/// lateral one: the main world is then, tick by tick, a world with C_x on the x axis
+/// and C_y on the y axis.
+pub struct SagittalWorld {
+    /// The world whose x axis is used (`limits.pendulum_constant` = C_x).
+    pub world: PendulumWorld,
+}
+
+impl SagittalWorld {
+    /// A copy of `main` with the pendulum constant `c_x`.
+    pub fn new(main: &PendulumWorld, c_x: f64) -> Self {
+        let limits = WorldLimits {
+            pendulum_constant: c_x,
+            ..main.limits
+        };
+        let mut world = PendulumWorld::new(limits, main.com_in_support_frame(), main.support);
+        world.com_position = main.com_position;
+        world.com_velocity = main.com_velocity;
+        world.support_foot = main.support_foot;
+        SagittalWorld { world }
+    }
+
+    /// Advances both worlds by one tick under `command` and exchanges their axes; the
+    /// report is `main`'s with this world's sagittal ZMP. Each world's fall criterion
+    /// judges one axis with the other's C: `main.fallen` is set if either held.
+    pub fn advance(
+        &mut self,
+        main: &mut PendulumWorld,
+        command: &WorldCommand,
+        dt: f64,
+    ) -> TickReport {
+        let mut report = main.advance(command, dt, None);
+        let sagittal = self.world.advance(command, dt, None);
+        assert!(
+            self.world.support == main.support && self.world.steps == main.steps,
+            "the two worlds exchange support together"
+        );
+        let (x, y) = (&mut self.world, main);
+        y.com_position[0] = x.com_position[0];
+        y.com_velocity[0] = x.com_velocity[0];
+        y.support_foot[0] = x.support_foot[0];
+        x.com_position[1] = y.com_position[1];
+        x.com_velocity[1] = y.com_velocity[1];
+        x.support_foot[1] = y.support_foot[1];
+        if let (Some(state), Some(other)) = (&mut y.last_exchange_state, x.last_exchange_state) {
+            state.x = other.x;
+            state.vx = other.vx;
+        }
+        y.fallen |= x.fallen;
+        report.zmp[0] = sagittal.zmp[0];
+        report
+    }
+}
+
+/// [`OpenLoopWalker::tick`] with the stiff-ankle law on each axis's own pendulum
+/// constant (the walker's law back-predicts the nominal orbit with one C, so for a
+/// configuration with a sagittal pendulum constant its sagittal ZMP would not be 0 on
+/// the nominal orbit).
+fn open_loop_tick_per_axis(
+    walker: &mut OpenLoopWalker,
+    m: &Measurement,
+    ankle: &ComState,
+) -> WorldCommand {
+    let cfg = walker.config;
+    let out = walker.controller.update(
+        &cfg,
+        &FootstepInput {
+            command: walker.command,
+            measured: m.com,
+            measured_support: m.support,
+            dt: cfg.control_period,
+            executed_exchange: m.executed_exchange,
+            closed_loop: false,
+        },
+    );
+    let constants = cfg.shape().constants();
+    let nominal = lipm::predict(
+        constants,
+        &out.nominal,
+        &Zmp::default(),
+        -out.nominal_step_time,
+    );
+    let ex = (ankle.x - nominal.x) + (ankle.vx - nominal.vx) / constants.sagittal;
+    let ey = (ankle.y - nominal.y) + (ankle.vy - nominal.vy) / constants.lateral;
+    WorldCommand {
+        zmp: [
+            (walker.ankle_gain * ex) as f64,
+            (walker.ankle_gain * ey) as f64,
+        ],
+        step_time: out.step_time as f64,
+        footstep: [out.footstep.x as f64, out.footstep.y as f64],
+    }
+}
+
 /// The commands of the synthetic logs: in place, forward, backward, sideways both ways.
 pub const COMMANDS: [[f32; 3]; 6] = [
     [0.0, 0.0, 0.0],
@@ -172,6 +277,8 @@ pub fn generate_scheduled(
         OpenLoopWalker::DEFAULT_ANKLE_GAIN,
     )
     .expect("valid test configuration");
+    let mut sagittal = (config.sagittal_pendulum_constant != 0.0)
+        .then(|| SagittalWorld::new(&sim.world, config.sagittal_pendulum_constant as f64));
     let mut rng = StdRng::seed_from_u64(disturbance.seed);
     let pos = Normal::new(0.0, disturbance.position_std).expect("finite std");
     let vel = Normal::new(0.0, disturbance.velocity_std).expect("finite std");
@@ -283,10 +390,16 @@ pub fn generate_scheduled(
         let before = (sim.world.support_foot, sim.world.support.sign() as f64);
         let m = sim.measurement();
         let truth = sim.world.com_in_support_frame();
-        let mut wc = sim.walker.tick(&m, &truth);
+        let mut wc = match (&sagittal, &mut sim.walker) {
+            (Some(_), Walker::OpenLoop(walker)) => open_loop_tick_per_axis(walker, &m, &truth),
+            _ => sim.walker.tick(&m, &truth),
+        };
         wc.footstep[0] *= footstep_scale[0];
         wc.footstep[1] *= footstep_scale[1];
-        let report = sim.world.advance(&wc, sim.dt, None);
+        let report = match sagittal.as_mut() {
+            Some(s) => s.advance(&mut sim.world, &wc, sim.dt),
+            None => sim.world.advance(&wc, sim.dt, None),
+        };
         if report.exchanged {
             other_foot = before.0;
             let after = sim.world.support_foot;
