@@ -55,6 +55,12 @@ pub struct FitArgs {
     /// `footstep.sagittal_pendulum_constant` = C_x, and the report's `C_x`.
     #[arg(long)]
     pub per_axis_pendulum: bool,
+    /// Take ω from the realised footstep (δ + half the leading step's widening per unit
+    /// |A_y|) instead of from the CoM at the exchange, so that footstep control's
+    /// lateral footstep model is the gait's own (needs `foot_x`, `foot_y` and sideways
+    /// walking; the CoM's ω is reported as `omega_from_exchange`).
+    #[arg(long)]
+    pub omega_from_footstep: bool,
 }
 
 /// Runs the fit as the command line asks: reads the logs, fits, writes the outputs and
@@ -68,6 +74,7 @@ pub fn run(args: &FitArgs) -> Result<bool, crate::FitError> {
         velocity_delay: args.velocity_delay,
         residual_samples: args.residual_samples,
         per_axis_pendulum: args.per_axis_pendulum,
+        omega_from_footstep: args.omega_from_footstep,
         ..FitOptions::default()
     };
     let base = match &args.base {
@@ -120,6 +127,12 @@ pub fn run(args: &FitArgs) -> Result<bool, crate::FitError> {
     e("alpha", &report.alpha, "m");
     e("delta", &report.delta, "m");
     e("omega", &report.omega, "m");
+    if let Some(from_exchange) = &report.omega_from_exchange {
+        println!(
+            "  (omega from the realised footstep; the CoM at the exchange gives {:.5} ± {:.5} m)",
+            from_exchange.value, from_exchange.std
+        );
+    }
     e("sigma", &report.sigma, "m");
     e("b_x", &report.com_offset.x, "m");
     e("b_y", &report.com_offset.y, "m");
@@ -187,6 +200,11 @@ pub fn run(args: &FitArgs) -> Result<bool, crate::FitError> {
             let advice = if err.parameter == "footstep.sagittal_pendulum_constant" {
                 "the fitted sagittal C_x is outside the controller's range: check the \
                  forward/backward logs, or fit one C (without --per-axis-pendulum)"
+            } else if err.parameter == "footstep.max_lateral_exchange" && !args.omega_from_footstep
+            {
+                "the CoM's exchange distance does not widen with sideways walking in these \
+                 logs (omega <= delta); --omega-from-footstep takes omega from the footstep \
+                 the gait realises instead"
             } else {
                 "adjust that parameter of the base configuration"
             };

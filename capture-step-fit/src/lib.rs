@@ -108,6 +108,16 @@ pub struct FitOptions {
     /// inside `c_range`. The report then has `c` = C_y and `c_x` = C_x. Default false:
     /// one C, bit for bit the fit without this option.
     pub per_axis_pendulum: bool,
+    /// Take ω from the footstep the gait realises instead of from the CoM at the
+    /// exchange: ω = δ + k_lead/2, k_lead the realised widening of the leading step
+    /// per unit |A_y| ([`realisation`]). Footstep control turns a lateral footstep
+    /// into A_y through ω − δ (the inverse of Eq. 33 assumes 2(ω − δ) per unit on the
+    /// leading step), so this makes that assumption the gait's own. For a gait whose
+    /// CoM exchange distance does not widen when it walks sideways (the fitted ω is
+    /// then at or below δ and the configuration invalid) it is the only ω that
+    /// validates. Needs the optional `foot_x`, `foot_y` columns and sideways walking.
+    /// The report keeps the CoM's value as `omega_from_exchange`. Default false.
+    pub omega_from_footstep: bool,
 }
 
 impl Default for FitOptions {
@@ -121,6 +131,7 @@ impl Default for FitOptions {
             c_range: [0.3, 30.0],
             residual_samples: false,
             per_axis_pendulum: false,
+            omega_from_footstep: false,
         }
     }
 }
@@ -259,8 +270,14 @@ pub struct FitReport {
     pub alpha: Estimate,
     /// δ, minimal lateral support-exchange distance, m.
     pub delta: Estimate,
-    /// ω, maximal lateral support-exchange distance (|V̌_y| = 1), m.
+    /// ω, maximal lateral support-exchange distance (|V̌_y| = 1), m: from the CoM at
+    /// the exchange, or with [`FitOptions::omega_from_footstep`] from the realised
+    /// footstep.
     pub omega: Estimate,
+    /// With [`FitOptions::omega_from_footstep`]: the ω the CoM at the exchange gives
+    /// (what `omega` is without the option); absent otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub omega_from_exchange: Option<Estimate>,
     /// σ, sagittal support-exchange displacement at V̌_x = 1, m.
     pub sigma: Estimate,
     /// The CoM offset b (logged CoM − pendulum CoM), m.
@@ -453,8 +470,19 @@ pub fn fit_logs(logs: &[Log], options: &FitOptions) -> Result<FitReport, FitErro
         ));
     }
 
-    let realised_footstep =
+    let mut realised_footstep =
         realisation::fit(&steps, logs, [sigma.value, delta.value, omega.value])?;
+    let omega_from_exchange = omega;
+    let omega = if options.omega_from_footstep {
+        let omega = omega_from_realised_footstep(realised_footstep.as_ref(), &delta)?;
+        // The controller's assumptions, reported next to the realised footstep, with the
+        // ω that is written.
+        realised_footstep =
+            realisation::fit(&steps, logs, [sigma.value, delta.value, omega.value])?;
+        omega
+    } else {
+        omega
+    };
     let step_reports: Vec<StepReport> = steps
         .iter()
         .enumerate()
@@ -487,7 +515,8 @@ pub fn fit_logs(logs: &[Log], options: &FitOptions) -> Result<FitReport, FitErro
                 exchange_time: end.map(|e| e.time),
                 end_state: end.map(|e| e.state),
                 lateral_exchange_residual: end.map(|e| {
-                    s.support as f64 * e.state[2] - (delta.value + u * (omega.value - delta.value))
+                    s.support as f64 * e.state[2]
+                        - (delta.value + u * (omega_from_exchange.value - delta.value))
                 }),
                 sagittal_exchange_residual: end.map(|e| e.state[0] - s.command[0] * sigma.value),
             }
@@ -514,6 +543,7 @@ pub fn fit_logs(logs: &[Log], options: &FitOptions) -> Result<FitReport, FitErro
         alpha,
         delta,
         omega,
+        omega_from_exchange: options.omega_from_footstep.then_some(omega_from_exchange),
         sigma,
         com_offset: ComOffset {
             x: offset(0),
@@ -568,6 +598,28 @@ pub fn fit_logs(logs: &[Log], options: &FitOptions) -> Result<FitReport, FitErro
         [fit.params.b(0), fit.params.b(1)],
     );
     Ok(report)
+}
+
+/// ω from the realised footstep ([`FitOptions::omega_from_footstep`]): δ + k_lead/2,
+/// with k_lead the realised widening of the leading step per unit |A_y|; its
+/// uncertainty combines δ's and k_lead's (taken as independent).
+fn omega_from_realised_footstep(
+    realised: Option<&Realisation>,
+    delta: &Estimate,
+) -> Result<Estimate, FitError> {
+    let lead = realised
+        .and_then(|r| r.lateral.as_ref())
+        .and_then(|l| l.leading_per_unit)
+        .ok_or_else(|| FitError::NotIdentifiable {
+            parameter: "omega",
+            reason: "omega from the realised footstep needs the optional foot_x, foot_y \
+                     columns and steps walking sideways (cmd_y ≠ 0)"
+                .into(),
+        })?;
+    Ok(Estimate {
+        value: delta.value + 0.5 * lead.value,
+        std: libm::sqrt(delta.std * delta.std + 0.25 * lead.std * lead.std),
+    })
 }
 
 /// The controller configuration with the fitted parameters: `base` with

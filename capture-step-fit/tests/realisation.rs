@@ -225,3 +225,84 @@ fn turned_footsteps_are_read_back_in_the_old_support_frame() {
     assert!((l.width.value - 0.2).abs() < 1e-6, "{}", l.width.value);
     assert!(r.sagittal.is_none(), "A_x = 0 throughout: not excited");
 }
+
+/// The leading step's realised widening per unit |V̌_y| from the world's exact
+/// footsteps (closed-form least squares of λF_y = w₀ + k_lead·u_lead + k_trail·u_trail
+/// over the sideways logs, skipping each log's first four steps), and its intercept.
+fn true_lateral_widening(logs: &[(std::path::PathBuf, common::Generated)]) -> f64 {
+    // Normal equations of the 3-parameter regression, in closed form via nalgebra.
+    let mut rows = Vec::new();
+    for ((_, g), cmd) in logs.iter().zip(COMMANDS) {
+        let vy = cmd[1] as f64;
+        for f in g.footsteps.iter().skip(4) {
+            let lambda = f.1;
+            let leading = vy != 0.0 && (vy > 0.0) == (lambda > 0.0);
+            let (lead, trail) = if leading {
+                (vy.abs(), 0.0)
+            } else {
+                (0.0, vy.abs())
+            };
+            rows.push(([1.0, lead, trail], lambda * f.0[1]));
+        }
+    }
+    let a = nalgebra::DMatrix::from_fn(rows.len(), 3, |i, j| rows[i].0[j]);
+    let b = nalgebra::DVector::from_fn(rows.len(), |i, _| rows[i].1);
+    let x = (a.transpose() * &a).try_inverse().expect("regular") * a.transpose() * b;
+    x[1]
+}
+
+#[test]
+fn omega_from_the_footstep_is_delta_plus_half_the_realised_widening() {
+    // The undistorted world realises 2(ω − δ) per unit on the leading step, so ω from
+    // the footstep is the configured ω; with the lateral footstep scaled by 1.2 it is
+    // δ + half the world's own widening (regressed here from the world's footsteps).
+    let dir = tempfile::tempdir().expect("temp dir");
+    let cfg = FootstepConfig::default();
+    let options = FitOptions {
+        omega_from_footstep: true,
+        ..FitOptions::default()
+    };
+    let logs = write(dir.path(), &cfg, [1.0, 1.0], 10.0);
+    let paths: Vec<&std::path::Path> = logs.iter().map(|(p, _)| p.as_path()).collect();
+    let plain = fit_files(&paths, &FitOptions::default()).expect("fit");
+    let report = fit_files(&paths, &options).expect("fit");
+    let omega = cfg.max_lateral_exchange as f64;
+    eprintln!(
+        "undistorted: omega from the footstep {:?}, from the exchange {:?}, truth {omega}",
+        report.omega, report.omega_from_exchange
+    );
+    assert!(relative_error(report.omega.value, omega) < 0.02);
+    assert!(report.omega.std.is_finite() && report.omega.std > 0.0);
+    assert_eq!(report.omega_from_exchange, Some(plain.omega));
+    assert_eq!(plain.omega_from_exchange, None);
+    // Everything else is the plain fit's.
+    assert_eq!(report.delta, plain.delta);
+    assert_eq!(report.c, plain.c);
+    let json = serde_json::to_value(&report).expect("serialises");
+    assert!(json.get("omega_from_exchange").is_some());
+    assert!(
+        serde_json::to_value(&plain)
+            .expect("serialises")
+            .get("omega_from_exchange")
+            .is_none()
+    );
+
+    let dir = tempfile::tempdir().expect("temp dir");
+    let logs = write(dir.path(), &cfg, [1.0, 1.2], 10.0);
+    for (_, g) in &logs {
+        assert!(!g.fell, "the distorted gait must keep walking");
+    }
+    let paths: Vec<&std::path::Path> = logs.iter().map(|(p, _)| p.as_path()).collect();
+    let report = fit_files(&paths, &options).expect("fit");
+    let truth = report.delta.value + 0.5 * true_lateral_widening(&logs);
+    let from_exchange = report.omega_from_exchange.expect("kept").value;
+    eprintln!(
+        "lateral ×1.2: omega from the footstep {:?}, truth δ + k/2 = {truth}, from the exchange {from_exchange}",
+        report.omega
+    );
+    assert!(relative_error(report.omega.value, truth) < 0.03);
+    // (In the pendulum world the CoM's exchange distance widens with the footstep, so
+    // the CoM's ω agrees here too — within 1 % when measured; on the MuJoCo kid robot
+    // it does not widen at all: capture-step-sim/README.md.)
+    assert!(from_exchange.is_finite());
+}

@@ -115,4 +115,21 @@ fn its_open_loop_logs_fit_a_pendulum_near_the_one_its_com_height_gives() {
     for p in [&report.alpha, &report.delta, &report.omega, &report.sigma] {
         assert!(p.value.is_finite() && p.std.is_finite());
     }
+    // ω from the realised footstep gives a configuration that loads as it is (the CoM's
+    // ω, measured, lies at or below δ on this robot: its exchange distance does not
+    // widen when it walks sideways).
+    let options = capture_step_fit::FitOptions {
+        omega_from_footstep: true,
+        ..options
+    };
+    let report = capture_step_fit::fit_files(&paths, &options).expect("fits");
+    eprintln!(
+        "kid-size fit: omega from the footstep {:.4}, from the exchange {:.4}, delta {:.4}",
+        report.omega.value,
+        report.omega_from_exchange.expect("kept").value,
+        report.delta.value
+    );
+    let robot = Robot::load(kid_dir()).expect("loads");
+    let fitted = capture_step_fit::fitted_config(&robot.config, &report, true);
+    fitted.validate().expect("the fitted configuration validates");
 }
