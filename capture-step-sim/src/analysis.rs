@@ -107,7 +107,10 @@ fn within_step_limits(config: &FootstepConfig, landing: [f64; 2], lambda: f64) -
     if !(x.is_finite() && y.is_finite()) {
         return landing;
     }
-    [x.clamp(-max_x, max_x), lambda * (lambda * y).clamp(min_w, max_w)]
+    [
+        x.clamp(-max_x, max_x),
+        lambda * (lambda * y).clamp(min_w, max_w),
+    ]
 }
 
 /// The mean error of `steps`, realised − commanded.

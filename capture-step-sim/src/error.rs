@@ -52,6 +52,14 @@ pub enum SimError {
         /// Why.
         reason: String,
     },
+    /// A fault-injection setting is invalid (from the `--faults` file or a flag).
+    #[error("fault injection: field `{field}`: {message}")]
+    Fault {
+        /// The field, as a TOML path (`faults.weak_servo.fraction`).
+        field: String,
+        /// What is wrong.
+        message: String,
+    },
     /// A scenario parameter is out of range (the command, the duration, …).
     #[error("scenario: {0}")]
     Scenario(String),
@@ -74,6 +82,14 @@ impl SimError {
     ) -> Self {
         SimError::Field {
             path: path.into(),
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+
+    /// A [`SimError::Fault`].
+    pub fn fault(field: impl Into<String>, message: impl Into<String>) -> Self {
+        SimError::Fault {
             field: field.into(),
             message: message.into(),
         }

@@ -12,6 +12,8 @@
 //! - [`robot`]: a robot is a folder with an MJCF model, a joint map and a controller
 //!   configuration; [`robot::Robot::load`] checks all three and names the file and the
 //!   field of any error.
+//! - [`faults`]: fault injection (noise scale, latency, IMU bias, a weak servo, a servo
+//!   dropout, encoder glitches; issue 11).
 //! - [`sensors`]: quantised encoders, a noisy, biased IMU and the loop latency; the
 //!   controller's `Sensors` is built in one function.
 //! - [`sim`]: the loop (physics at 1 ms, a tick every 10 ms) and [`sim::run_walk`].
@@ -37,6 +39,8 @@ pub mod pendulum;
 pub mod analysis;
 #[cfg(feature = "mujoco")]
 pub mod error;
+#[cfg(feature = "mujoco")]
+pub mod faults;
 #[cfg(feature = "mujoco")]
 pub mod log;
 #[cfg(feature = "mujoco")]

@@ -10,8 +10,14 @@
 //! capture-step-sim sweep --phases 20 --json out/sim/sweep.json --plot out/sim/plots
 //! capture-step-sim push-stats --pushes 200 --impulse-range 0,10 --plot out/sim/plots
 //! capture-step-sim tune --generations 10 --out out/sim/tuned.toml
+//! capture-step-sim walk --robot capture-step-sim/robots/kid-size --duration 60 \
+//!     --noise-scale 2 --latency 0.054 --imu-bias-deg 2 --weak-servo left_knee:0.5
 //! ```
 use capture_step_sim::analysis::{FootstepError, footstep_error, footsteps};
+use capture_step_sim::faults::{
+    EncoderGlitch, FaultConfig, ServoDropout, WeakServo, parse_encoder_glitch, parse_imu_bias,
+    parse_servo_dropout, parse_weak_servo,
+};
 use capture_step_sim::log::write_csv;
 use capture_step_sim::plot::{
     write_push_traces, write_stability_map, write_survival_plot, write_walk_plots,
@@ -27,7 +33,7 @@ use capture_step_sim::tune::{
     DEFAULT_PARAMETERS, TuneSettings, apply_overrides, best_config_toml, parse_parameters, tune,
 };
 use capture_step_sim::{Robot, SimError};
-use clap::{Parser, Subcommand};
+use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -95,6 +101,8 @@ enum Cmd {
         /// A partial config.toml applied on top of the robot's (e.g. what `tune` wrote).
         #[arg(long)]
         overrides: Option<PathBuf>,
+        #[command(flatten)]
+        faults: FaultArgs,
     },
     /// Seeds × commands on all cores; prints a summary table, writes every run as JSON.
     Survey {
@@ -122,6 +130,8 @@ enum Cmd {
         /// A partial config.toml applied on top of the robot's.
         #[arg(long)]
         overrides: Option<PathBuf>,
+        #[command(flatten)]
+        faults: FaultArgs,
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
@@ -175,6 +185,8 @@ enum Cmd {
         /// A partial config.toml applied on top of the robot's.
         #[arg(long)]
         overrides: Option<PathBuf>,
+        #[command(flatten)]
+        faults: FaultArgs,
     },
     /// Per direction, the largest impulse survived at ≥ 90 % of N gait phases, open
     /// loop and with capture steps (all cores, deterministic for a seed).
@@ -224,6 +236,8 @@ enum Cmd {
         /// A partial config.toml applied on top of the robot's.
         #[arg(long)]
         overrides: Option<PathBuf>,
+        #[command(flatten)]
+        faults: FaultArgs,
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
@@ -267,6 +281,8 @@ enum Cmd {
         /// A partial config.toml applied on top of the robot's.
         #[arg(long)]
         overrides: Option<PathBuf>,
+        #[command(flatten)]
+        faults: FaultArgs,
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
@@ -328,6 +344,87 @@ enum Cmd {
     },
 }
 
+/// Fault injection (see the README's "Fault injection"): a `--faults` file, and flags
+/// that override its fields.
+#[derive(Args, Debug, Clone, Default)]
+struct FaultArgs {
+    /// A TOML file with a `[faults]` table (see the README); the flags below override it.
+    #[arg(long = "faults")]
+    faults_file: Option<PathBuf>,
+    /// Multiply every sensor white-noise σ (gyro, accelerometer, attitude) by this.
+    #[arg(long, allow_hyphen_values = true)]
+    noise_scale: Option<f64>,
+    /// Total loop latency, s (split in the robot's observation/actuation ratio).
+    #[arg(long, allow_hyphen_values = true)]
+    latency: Option<f64>,
+    /// IMU mounting bias, degrees: PITCH, or ROLL,PITCH.
+    #[arg(long, value_parser = parse_imu_bias, allow_hyphen_values = true)]
+    imu_bias_deg: Option<[f64; 2]>,
+    /// One servo at a fraction of its torque limit: JOINT:FRACTION (e.g. left_knee:0.5).
+    #[arg(long, value_parser = parse_weak_servo)]
+    weak_servo: Option<WeakServo>,
+    /// A servo that stops answering: JOINT:START_S:TICKS (e.g. left_knee:5:50).
+    #[arg(long, value_parser = parse_servo_dropout)]
+    servo_dropout: Option<ServoDropout>,
+    /// Encoder glitches: PROBABILITY:COUNTS per tick and joint (e.g. 0.01:20).
+    #[arg(long, value_parser = parse_encoder_glitch)]
+    encoder_glitch: Option<EncoderGlitch>,
+    /// The dropped-out servo still receives goals (only its replies are lost); default:
+    /// it holds its last goal while silent.
+    #[arg(long)]
+    dropout_receives_goals: bool,
+    /// Consecutive ticks with a stale leg joint before walking stops (0: never; the
+    /// HAL's default 50).
+    #[arg(long)]
+    safe_stop_after: Option<u32>,
+}
+
+impl FaultArgs {
+    /// The file's faults (or none) with the flags on top, validated.
+    fn resolve(&self) -> Result<FaultConfig, SimError> {
+        let mut f = match &self.faults_file {
+            Some(path) => FaultConfig::load(path)?,
+            None => FaultConfig::default(),
+        };
+        if let Some(v) = self.noise_scale {
+            f.noise_scale = v;
+        }
+        if let Some(v) = self.latency {
+            f.latency = Some(v);
+        }
+        if let Some([r, p]) = self.imu_bias_deg {
+            f.imu_bias_roll_deg = r;
+            f.imu_bias_pitch_deg = p;
+        }
+        if let Some(v) = &self.weak_servo {
+            f.weak_servo = Some(v.clone());
+        }
+        if let Some(v) = &self.servo_dropout {
+            f.servo_dropout = Some(v.clone());
+        }
+        if self.dropout_receives_goals {
+            match f.servo_dropout.as_mut() {
+                Some(d) => d.holds_goal = false,
+                None => {
+                    return Err(SimError::fault(
+                        "faults.servo_dropout.holds_goal",
+                        "--dropout-receives-goals needs a servo dropout (--servo-dropout or the file's)",
+                    ));
+                }
+            }
+        }
+        if let Some(v) = &self.encoder_glitch {
+            f.encoder_glitch = Some(v.clone());
+        }
+        if let Some(v) = self.safe_stop_after {
+            f.safe_stop_after = v;
+        }
+        f.validate()
+            .map_err(|(field, message)| SimError::fault(format!("faults.{field}"), message))?;
+        Ok(f)
+    }
+}
+
 fn parse_command(text: &str) -> Result<[f32; 3], String> {
     let parts: Vec<&str> = text.split(',').map(str::trim).collect();
     let [x, y, yaw] = parts.as_slice() else {
@@ -384,12 +481,15 @@ fn encode<T: serde::Serialize>(value: &T) -> Result<String, SimError> {
 fn load_robot(
     dir: &std::path::Path,
     overrides: Option<&std::path::Path>,
+    faults: &FaultArgs,
 ) -> Result<Robot, SimError> {
+    let faults = faults.resolve()?;
     let robot = Robot::load(dir)?;
-    match overrides {
-        Some(path) => apply_overrides(&robot, path),
-        None => Ok(robot),
-    }
+    let robot = match overrides {
+        Some(path) => apply_overrides(&robot, path)?,
+        None => robot,
+    };
+    robot.with_faults(&faults)
 }
 
 /// The `walk` JSON: the summary, and the per-segment results of a schedule.
@@ -409,6 +509,8 @@ struct PushOutput<'a> {
     command: [f32; 3],
     #[serde(flatten)]
     outcome: &'a capture_step_sim::push::PushOutcome,
+    faults: &'a FaultConfig,
+    fault_report: &'a capture_step_sim::faults::FaultReport,
 }
 
 fn run(cli: Cli) -> Result<(), SimError> {
@@ -436,8 +538,9 @@ fn run(cli: Cli) -> Result<(), SimError> {
             settle,
             plot,
             overrides,
+            faults,
         } => {
-            let robot = load_robot(&robot, overrides.as_deref())?;
+            let robot = load_robot(&robot, overrides.as_deref(), &faults)?;
             let schedule = match (&schedule, &schedule_file) {
                 (Some(text), _) => Some(Schedule::parse(text)?),
                 (None, Some(path)) => Some(Schedule::load(path)?),
@@ -535,9 +638,10 @@ fn run(cli: Cli) -> Result<(), SimError> {
             threads,
             json,
             overrides,
+            faults,
             quiet,
         } => {
-            let robot = load_robot(&robot, overrides.as_deref())?;
+            let robot = load_robot(&robot, overrides.as_deref(), &faults)?;
             let commands = parse_commands(&commands).map_err(SimError::Scenario)?;
             let seeds = parse_seeds(&seeds).map_err(SimError::Scenario)?;
             let pool = thread_pool(threads)?;
@@ -581,9 +685,10 @@ fn run(cli: Cli) -> Result<(), SimError> {
             csv,
             plot,
             overrides,
+            faults,
         } => {
             let robot_dir = robot;
-            let robot = load_robot(&robot_dir, overrides.as_deref())?;
+            let robot = load_robot(&robot_dir, overrides.as_deref(), &faults)?;
             let trigger = match (at, phase) {
                 (Some(t), _) => Trigger::At(t),
                 (None, Some(phase)) => Trigger::Phase { phase, after },
@@ -603,6 +708,8 @@ fn run(cli: Cli) -> Result<(), SimError> {
                 robot: &robot.name,
                 command,
                 outcome: &outcome,
+                faults: &robot.faults,
+                fault_report: &result.summary.fault_report,
             })?;
             if let Some(path) = &csv {
                 if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
@@ -664,10 +771,11 @@ fn run(cli: Cli) -> Result<(), SimError> {
             details,
             plot,
             overrides,
+            faults,
             quiet,
         } => {
             let robot_dir = robot;
-            let robot = load_robot(&robot_dir, overrides.as_deref())?;
+            let robot = load_robot(&robot_dir, overrides.as_deref(), &faults)?;
             let settings = SweepSettings {
                 command,
                 phases,
@@ -726,9 +834,10 @@ fn run(cli: Cli) -> Result<(), SimError> {
             json,
             plot,
             overrides,
+            faults,
             quiet,
         } => {
-            let robot = load_robot(&robot, overrides.as_deref())?;
+            let robot = load_robot(&robot, overrides.as_deref(), &faults)?;
             let settings = StatsSettings {
                 command,
                 pushes,
@@ -787,7 +896,7 @@ fn run(cli: Cli) -> Result<(), SimError> {
             overrides,
             quiet,
         } => {
-            let robot = load_robot(&robot, overrides.as_deref())?;
+            let robot = load_robot(&robot, overrides.as_deref(), &FaultArgs::default())?;
             let params = if params.is_empty() {
                 DEFAULT_PARAMETERS
                     .iter()

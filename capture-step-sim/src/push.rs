@@ -510,6 +510,8 @@ pub struct Sweep {
     pub curves: Vec<(String, SweepCurve, SweepCurve)>,
     /// Runs simulated (the undisturbed ones included).
     pub runs: usize,
+    /// The injected faults every run had (the default: none).
+    pub faults: crate::faults::FaultConfig,
 }
 
 fn phase_of(k: usize, n: usize) -> f64 {
@@ -702,6 +704,7 @@ pub fn sweep(
         baseline_capture_step: base_closed,
         curves: out,
         runs,
+        faults: robot.faults.clone(),
     })
 }
 
@@ -761,6 +764,8 @@ pub struct Stats {
     pub capture_step: StatsCount,
     /// Every push.
     pub entries: Vec<StatsEntry>,
+    /// The injected faults every run had (the default: none).
+    pub faults: crate::faults::FaultConfig,
 }
 
 /// `pushes` random pushes (direction uniform in [0°, 360°), phase uniform in [−π, π),
@@ -878,6 +883,7 @@ pub fn push_stats(
         open_loop: open,
         capture_step: closed,
         entries,
+        faults: robot.faults.clone(),
     })
 }
 
@@ -921,6 +927,7 @@ pub fn sweep_summary(robot: &str, s: &Sweep, provenance: &Provenance) -> serde_j
             "observe_s": st.observe,
             "seed": st.seed,
             "parameters": provenance,
+            "faults": s.faults,
             "survival_threshold": st.threshold,
             "search": "upward scan in resolution steps; the threshold is the last level before the first failing one (0: the first failed)",
             "counting": "a phase whose undisturbed run (impulse 0, same seed) falls within the window is counted at no level; null: no phase counted",

@@ -29,6 +29,7 @@
 //! naming it, as is a value the core's validation rejects.
 
 use crate::error::SimError;
+use crate::faults::FaultConfig;
 use crate::sensors::SensorConfig;
 use capture_step_core::joints::JOINT_COUNT;
 use capture_step_core::{Config, Controller, JointArray, JointId};
@@ -129,6 +130,9 @@ pub struct Robot {
     pub sensors: SensorConfig,
     /// The controller configuration (validated).
     pub config: Config,
+    /// The injected faults ([`Robot::with_faults`]; default: none). `sensors` and
+    /// `model` already include their effect (noise scale, latency, weak servo).
+    pub faults: FaultConfig,
 }
 
 fn read(path: &Path) -> Result<String, SimError> {
@@ -243,7 +247,76 @@ impl Robot {
             accel_adr,
             sensors,
             config,
+            faults: FaultConfig::default(),
         })
+    }
+
+    /// This robot with `faults` injected (see [`crate::faults`]): validates them
+    /// (errors name the field), scales the sensor white-noise σ by `noise_scale`,
+    /// replaces the delays by the `latency` split in the robot's own ratio, scales the
+    /// weak servo's actuators' force range (its torque limit only: not the position
+    /// gain) in a copy of the MuJoCo model, and keeps `faults` for the run loop.
+    /// Refuses a robot that already carries faults (they would compound).
+    pub fn with_faults(&self, faults: &FaultConfig) -> Result<Robot, SimError> {
+        let fault_error =
+            |(field, message): (&str, String)| SimError::fault(format!("faults.{field}"), message);
+        faults.validate().map_err(fault_error)?;
+        if *faults == FaultConfig::default() {
+            return Ok(self.clone());
+        }
+        if self.faults != FaultConfig::default() {
+            return Err(SimError::fault(
+                "faults",
+                "this robot already carries injected faults; inject them once, on the loaded robot",
+            ));
+        }
+        let mut out = self.clone();
+        let s = &mut out.sensors;
+        s.gyro_noise *= faults.noise_scale;
+        s.accel_noise *= faults.noise_scale;
+        s.attitude_noise *= faults.noise_scale;
+        if let Some(latency) = faults.latency {
+            let timestep = self.model.ffi().opt.timestep;
+            let total = self.sensors.latency();
+            let ratio = if total > 0.0 {
+                self.sensors.observation_delay / total
+            } else {
+                0.5
+            };
+            // The observation share in whole physics steps, the rest to actuation: the
+            // two round to exactly round(latency / timestep) steps together.
+            let observation = timestep * libm::round(latency * ratio / timestep);
+            s.observation_delay = observation.min(latency);
+            s.actuation_delay = (latency - s.observation_delay).max(0.0);
+        }
+        if let Some((joint, fraction)) = faults.weak_joint() {
+            let mut model = (*self.model).clone();
+            let mapped = self
+                .joints
+                .iter()
+                .find(|j| j.id == joint)
+                .ok_or_else(|| SimError::fault("faults.weak_servo.joint", "not mapped"))?;
+            for &a in &mapped.actuators {
+                if model.actuator_forcelimited().get(a) != Some(&true) {
+                    return Err(SimError::fault(
+                        "faults.weak_servo.joint",
+                        format!(
+                            "an actuator of `{}` (MJCF joint `{}`) has no force range \
+                             (forcelimited), so it has no torque limit to scale",
+                            joint.name(),
+                            mapped.mjcf_name
+                        ),
+                    ));
+                }
+                if let Some(range) = model.actuator_forcerange_mut().get_mut(a) {
+                    range[0] *= fraction;
+                    range[1] *= fraction;
+                }
+            }
+            out.model = Arc::new(model);
+        }
+        out.faults = faults.clone();
+        Ok(out)
     }
 
     /// The core angles for an MJCF `qpos`, rad (no noise, no quantisation: ground truth).

@@ -10,11 +10,17 @@
 //! and the IMU filter), and its joint targets reach the servos `actuation_delay` later
 //! (the bus write). Both are rounded to whole physics steps; their sum is the loop
 //! latency the footstep controller's `footstep.latency` should compensate.
+//!
+//! Faults ([`crate::faults`]) that act here: the IMU mounting bias, the servo dropout
+//! and the encoder glitches (see [`SensorModel::with_faults`]). The glitches draw from a
+//! second ChaCha8 stream of the same seed (stream [`FAULT_STREAM`]), so the sensor
+//! noise stream's draws are the same with and without faults.
 
+use crate::faults::FaultConfig;
 use crate::robot::MappedJoint;
 use capture_step_core::estimation::AttitudeSource;
 use capture_step_core::joints::JOINT_COUNT;
-use capture_step_core::{Config, ImuReading, JointArray, Sensors};
+use capture_step_core::{Config, ImuReading, JointArray, JointId, Sensors};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -143,6 +149,28 @@ pub struct Snapshot {
     pub pitch: f64,
 }
 
+/// The ChaCha8 stream (of the run's seed) the encoder glitches draw from; the sensor
+/// noise uses stream 0.
+pub const FAULT_STREAM: u64 = 0xFA17;
+
+/// The faults that act on the sensor readings.
+#[derive(Clone, Debug)]
+struct SensorFaults {
+    /// Sensor frame from trunk frame, `R_bᵀ` with `R_b = R_y(pitch) R_x(roll)` (the
+    /// IMU mounting bias), for the raw IMU; `None`: no bias.
+    imu_rotation: Option<[[f64; 3]; 3]>,
+    /// The bias added to a fused attitude reading (roll, pitch), rad.
+    attitude_offset: [f64; 2],
+    /// Joint, first tick time, ticks.
+    dropout: Option<(JointId, f64, u32)>,
+    dropout_done: u32,
+    /// Probability, counts, and the glitch stream.
+    glitch: Option<(f64, f64, ChaCha8Rng)>,
+    glitched: u64,
+    /// The last value reported per joint (what a stale joint repeats).
+    last_reported: JointArray<f32>,
+}
+
 /// The noise state of one run: the seeded stream and the biases drawn from it.
 #[derive(Clone, Debug)]
 pub struct SensorModel {
@@ -151,6 +179,7 @@ pub struct SensorModel {
     gyro_bias: [f64; 3],
     accel_bias: [f64; 3],
     attitude_bias: [f64; 2],
+    faults: Option<SensorFaults>,
 }
 
 impl SensorModel {
@@ -176,7 +205,68 @@ impl SensorModel {
             gyro_bias,
             accel_bias,
             attitude_bias,
+            faults: None,
         }
+    }
+
+    /// A sensor model with the faults of `faults` that act on the readings:
+    /// - the **IMU mounting bias** (`imu_bias_roll_deg`, `imu_bias_pitch_deg`): the IMU
+    ///   is mounted rotated by `R_b = R_y(pitch) R_x(roll)` against the trunk, so a raw
+    ///   IMU measures `R_bᵀ ω` and `R_bᵀ f` (the true trunk rate and specific force,
+    ///   rotated, before its own bias and noise): standing level, the accelerometer
+    ///   sees gravity tilted by exactly (roll, pitch). A fused-attitude IMU reports
+    ///   roll + bias and pitch + bias;
+    /// - the **servo dropout**: on `ticks` ticks from the first at or after `start` s,
+    ///   the joint is stale (`joint_valid` false) and its reported angle repeats the
+    ///   last value reported before (0 if there was none);
+    /// - the **encoder glitches**: per tick and joint (in `JointId::ALL` order) a draw
+    ///   u ∈ [0, 1) from the fault stream; u < probability glitches the reading by
+    ///   ± `counts` counts (a second draw picks the sign), on top of the quantisation.
+    ///   A stale joint draws but is not glitched.
+    ///
+    /// The noise stream's draws are those of [`SensorModel::new`]; a default
+    /// `FaultConfig` gives exactly `SensorModel::new`.
+    pub fn with_faults(config: SensorConfig, faults: &FaultConfig, seed: u64) -> SensorModel {
+        let mut model = SensorModel::new(config, seed);
+        if faults.is_none() {
+            return model;
+        }
+        let br = faults.imu_bias_roll_deg.to_radians();
+        let bp = faults.imu_bias_pitch_deg.to_radians();
+        let imu_rotation = (br != 0.0 || bp != 0.0).then(|| {
+            let (sr, cr) = (libm::sin(br), libm::cos(br));
+            let (sp, cp) = (libm::sin(bp), libm::cos(bp));
+            [
+                [cp, 0.0, -sp],
+                [sp * sr, cr, cp * sr],
+                [sp * cr, -sr, cp * cr],
+            ]
+        });
+        let glitch = faults.encoder_glitch.as_ref().map(|g| {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            rng.set_stream(FAULT_STREAM);
+            (g.probability, f64::from(g.counts), rng)
+        });
+        model.faults = Some(SensorFaults {
+            imu_rotation,
+            attitude_offset: [br, bp],
+            dropout: faults.dropout_joint(),
+            dropout_done: 0,
+            glitch,
+            glitched: 0,
+            last_reported: JointArray::splat(0.0),
+        });
+        model
+    }
+
+    /// Ticks the dropped-out servo has not answered so far.
+    pub fn dropout_ticks(&self) -> u32 {
+        self.faults.as_ref().map_or(0, |f| f.dropout_done)
+    }
+
+    /// Encoder readings glitched so far.
+    pub fn glitched_readings(&self) -> u64 {
+        self.faults.as_ref().map_or(0, |f| f.glitched)
     }
 
     /// The configuration.
@@ -186,29 +276,65 @@ impl SensorModel {
 
     /// The one function that builds the controller's [`Sensors`]: quantised encoders
     /// (in the servo's own frame, then mapped to the core's convention), the IMU with
-    /// bias and noise, and the tick period `dt`. `snapshot` is the (already delayed)
-    /// true state.
+    /// bias and noise, and the tick period `dt`; and the faults of
+    /// [`SensorModel::with_faults`]. `snapshot` is the (already delayed) true state,
+    /// `time` the tick's simulated time, s.
     pub fn build_sensors(
         &mut self,
         joints: &[MappedJoint],
         snapshot: &Snapshot,
+        time: f64,
         dt: f32,
     ) -> Sensors {
         let step = core::f64::consts::TAU / f64::from(self.config.encoder_counts);
         let mut joint_angles = JointArray::splat(0.0f32);
+        let mut joint_valid = JointArray::splat(true);
+        let dropped = self.faults.as_mut().and_then(|f| {
+            let (joint, start, ticks) = f.dropout?;
+            (time >= start - 1e-9 && f.dropout_done < ticks).then(|| {
+                f.dropout_done += 1;
+                joint
+            })
+        });
         for (joint, &mjcf) in joints.iter().zip(snapshot.joint_angles.iter()) {
-            let counts = libm::round(mjcf / step);
+            let mut counts = libm::round(mjcf / step);
+            if let Some(f) = self.faults.as_mut() {
+                if let Some((p, k, rng)) = f.glitch.as_mut() {
+                    let u: f64 = rng.random();
+                    if u < *p {
+                        let sign = if rng.random::<bool>() { 1.0 } else { -1.0 };
+                        if dropped != Some(joint.id) {
+                            counts += sign * *k;
+                            f.glitched += 1;
+                        }
+                    }
+                }
+            }
             joint_angles[joint.id] = joint.to_core(counts * step) as f32;
         }
+        if let Some(f) = self.faults.as_mut() {
+            if let Some(id) = dropped {
+                joint_angles[id] = f.last_reported[id];
+                joint_valid[id] = false;
+            }
+            f.last_reported = joint_angles;
+        }
+        let imu_rotation = self.faults.as_ref().and_then(|f| f.imu_rotation);
+        let rotate = |v: [f64; 3]| match imu_rotation {
+            None => v,
+            Some(m) => m.map(|row| row[0] * v[0] + row[1] * v[1] + row[2] * v[2]),
+        };
+        let true_gyro = rotate(snapshot.gyro);
+        let true_accel = rotate(snapshot.accel);
         let imu = match self.config.imu {
             ImuKind::Raw => {
                 let mut gyro = [0.0f32; 3];
                 let mut accel = [0.0f32; 3];
                 for i in 0..3 {
-                    let g = snapshot.gyro.get(i).copied().unwrap_or(0.0)
+                    let g = true_gyro.get(i).copied().unwrap_or(0.0)
                         + self.gyro_bias.get(i).copied().unwrap_or(0.0)
                         + self.config.gyro_noise * gaussian(&mut self.rng);
-                    let a = snapshot.accel.get(i).copied().unwrap_or(0.0)
+                    let a = true_accel.get(i).copied().unwrap_or(0.0)
                         + self.accel_bias.get(i).copied().unwrap_or(0.0)
                         + self.config.accel_noise * gaussian(&mut self.rng);
                     if let (Some(gs), Some(as_)) = (gyro.get_mut(i), accel.get_mut(i)) {
@@ -219,7 +345,11 @@ impl SensorModel {
                 ImuReading::Raw { gyro, accel }
             }
             ImuKind::Attitude => {
-                let [br, bp] = self.attitude_bias;
+                let [mut br, mut bp] = self.attitude_bias;
+                if let Some(f) = &self.faults {
+                    br += f.attitude_offset[0];
+                    bp += f.attitude_offset[1];
+                }
                 let roll =
                     snapshot.roll + br + self.config.attitude_noise * gaussian(&mut self.rng);
                 let pitch =
@@ -230,7 +360,9 @@ impl SensorModel {
                 }
             }
         };
-        Sensors::new(joint_angles, imu, dt)
+        let mut sensors = Sensors::new(joint_angles, imu, dt);
+        sensors.joint_valid = joint_valid;
+        sensors
     }
 }
 

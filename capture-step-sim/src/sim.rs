@@ -1,15 +1,24 @@
 //! The loop: MuJoCo physics at the model's time step (1 ms), `Controller::tick` every
 //! control period (`footstep.control_period`, 10 ms), the targets applied as position
 //! actuator goals after the actuation delay.
+//!
+//! Faults ([`crate::faults`]): a servo that does not answer (the dropout) is passed to
+//! the controller stale, and the goals of the ticks it misses never reach it (it keeps
+//! its last goal). As the HAL's board loop, `safe_stop_after` consecutive ticks with a
+//! stale leg joint stop walking (`Controller::set_walking(false)`: the core blends to
+//! its halt pose, mode `Stopping` → `Halt`), latched for the rest of the run: later
+//! walking requests are ignored. The core itself only holds the joint's last good
+//! value and raises `JOINT_STALE`; the safe stop is the HAL's policy, mirrored here.
 
 use crate::error::SimError;
+use crate::faults::{FaultConfig, FaultReport};
 use crate::log::LogRow;
 use crate::robot::{Robot, config_error};
 use crate::schedule::{Request, Schedule};
 use crate::sensors::{SensorModel, Snapshot};
 use capture_step_core::estimation::attitude::STANDARD_GRAVITY;
 use capture_step_core::estimation::support::SupportDetector;
-use capture_step_core::joints::JOINT_COUNT;
+use capture_step_core::joints::{JOINT_COUNT, LEG_JOINTS};
 use capture_step_core::types::ImuReading;
 use capture_step_core::{Command, Controller, JointArray, Sensors, Side};
 use mujoco_rs::prelude::*;
@@ -129,6 +138,10 @@ pub struct WalkSummary {
     pub real_time_factor: f64,
     /// The seed of the sensor noise.
     pub seed: u64,
+    /// The injected faults (the default: none).
+    pub faults: FaultConfig,
+    /// What they did.
+    pub fault_report: FaultReport,
 }
 
 /// A finished run: the summary and one log row per tick.
@@ -230,16 +243,19 @@ pub fn run_pushed(
     let config_path = robot.dir.join(crate::robot::CONFIG_FILE);
     let mut controller = Controller::new(&config).map_err(|e| config_error(&config_path, &e))?;
     controller.set_closed_loop(scenario.closed_loop);
-    let mut sensors = SensorModel::new(robot.sensors, seed);
+    let mut sensors = SensorModel::with_faults(robot.sensors, &robot.faults, seed);
+    let mut stale_leg_ticks = 0u32;
+    let mut safe_stop_at: Option<f64> = None;
 
     let mut data = MjData::new(Arc::clone(&model));
     let halt = halt_targets(robot)?;
     place_in_pose(robot, &mut data, &halt);
     let start_trunk_z = data.xpos().get(robot.trunk_body).map_or(0.0, |p| p[2]);
-    apply_targets(robot, &mut data, &halt);
+    apply_targets(robot, &mut data, &halt, &JointArray::splat(true));
 
     let mut history: VecDeque<Snapshot> = VecDeque::with_capacity(observation_steps as usize + 2);
-    let mut pending: VecDeque<(u64, JointArray<f32>)> = VecDeque::new();
+    // Due step, targets, and which servos received them (a silent servo does not).
+    let mut pending: VecDeque<(u64, JointArray<f32>, JointArray<bool>)> = VecDeque::new();
     let total_steps = libm::ceil(scenario.duration / timestep) as u64;
     let average_from = scenario.stand_time + scenario.startup_time;
 
@@ -257,6 +273,7 @@ pub fn run_pushed(
         if step % steps_per_tick == 0 {
             let time = data.ffi().time;
             match schedule.and_then(|s| s.request_at_step(step, timestep)) {
+                Some(Request::Walk(_)) if safe_stop_at.is_some() => {}
                 Some(Request::Walk(c)) => {
                     controller.set_walking(true);
                     controller.set_command(Command::new(c[0], c[1], c[2]));
@@ -273,9 +290,24 @@ pub fn run_pushed(
                 .unwrap_or_else(|| snapshot(robot, &data));
             let dt = last_tick_time.map_or(period, |t| time - t) as f32;
             last_tick_time = Some(time);
-            let input: Sensors = sensors.build_sensors(&robot.joints, &observed, dt);
+            let input: Sensors = sensors.build_sensors(&robot.joints, &observed, time, dt);
+            if LEG_JOINTS.iter().any(|&j| !input.joint_valid[j]) {
+                stale_leg_ticks = stale_leg_ticks.saturating_add(1);
+            } else {
+                stale_leg_ticks = 0;
+            }
+            let limit = robot.faults.safe_stop_after;
+            if limit > 0 && stale_leg_ticks >= limit && safe_stop_at.is_none() {
+                safe_stop_at = Some(time);
+                controller.set_walking(false);
+            }
             let targets = controller.tick(&input);
-            pending.push_back((step + actuation_steps, targets));
+            let received = if robot.faults.dropout_holds_goal() {
+                input.joint_valid
+            } else {
+                JointArray::splat(true)
+            };
+            pending.push_back((step + actuation_steps, targets, received));
             let state = truth.update(robot, &data, period, controller.telemetry().support);
             if time >= average_from {
                 window.update(time, &state);
@@ -302,9 +334,9 @@ pub fn run_pushed(
         if let Some(p) = pulse.as_mut() {
             p.apply(step, robot.trunk_body, &mut data);
         }
-        while pending.front().is_some_and(|(due, _)| *due <= step) {
-            if let Some((_, targets)) = pending.pop_front() {
-                apply_targets(robot, &mut data, &targets);
+        while pending.front().is_some_and(|(due, _, _)| *due <= step) {
+            if let Some((_, targets, received)) = pending.pop_front() {
+                apply_targets(robot, &mut data, &targets, &received);
             }
         }
         data.step();
@@ -335,6 +367,12 @@ pub fn run_pushed(
                 0.0
             },
             seed,
+            faults: robot.faults.clone(),
+            fault_report: FaultReport {
+                dropout_ticks: sensors.dropout_ticks(),
+                glitched_readings: sensors.glitched_readings(),
+                safe_stop_at_s: safe_stop_at,
+            },
         },
         log,
         push: pulse.and_then(|p| p.applied()),
@@ -435,10 +473,16 @@ fn lowest_sole_point(robot: &Robot, data: &MjData<Arc<MjModel>>) -> f64 {
     if lowest.is_finite() { lowest } else { 0.0 }
 }
 
-/// Writes core-convention joint targets as position goals of every actuator of each joint.
-fn apply_targets(robot: &Robot, data: &mut MjData<Arc<MjModel>>, targets: &JointArray<f32>) {
+/// Writes core-convention joint targets as position goals of every actuator of each joint
+/// whose servo `received` them (the others keep their goal).
+fn apply_targets(
+    robot: &Robot,
+    data: &mut MjData<Arc<MjModel>>,
+    targets: &JointArray<f32>,
+    received: &JointArray<bool>,
+) {
     let ctrl = data.ctrl_mut();
-    for j in &robot.joints {
+    for j in robot.joints.iter().filter(|j| received[j.id]) {
         let goal = j.to_mjcf(f64::from(targets[j.id]));
         for &a in &j.actuators {
             if let Some(c) = ctrl.get_mut(a) {

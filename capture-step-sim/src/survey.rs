@@ -75,6 +75,8 @@ pub struct Survey {
     pub summary: Vec<CommandSummary>,
     /// Every run, commands outer, seeds inner.
     pub runs: Vec<RunResult>,
+    /// The injected faults every run had (the default: none).
+    pub faults: crate::faults::FaultConfig,
 }
 
 /// The mean ground-truth velocity the controller's reference gait implies for
@@ -191,6 +193,7 @@ pub fn survey(
         seeds: seeds.to_vec(),
         summary,
         runs,
+        faults: robot.faults.clone(),
     })
 }
 
