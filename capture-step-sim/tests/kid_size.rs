@@ -131,5 +131,7 @@ fn its_open_loop_logs_fit_a_pendulum_near_the_one_its_com_height_gives() {
     );
     let robot = Robot::load(kid_dir()).expect("loads");
     let fitted = capture_step_fit::fitted_config(&robot.config, &report, true);
-    fitted.validate().expect("the fitted configuration validates");
+    fitted
+        .validate()
+        .expect("the fitted configuration validates");
 }
