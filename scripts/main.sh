@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # The main job, from a fresh clone (as root on Debian): the MuJoCo robot starts, walks
 # forward, sideways, turns and stops, then every command of issue 8 closed and open
-# loop (scripts/sim-demo.sh, into out/sim/: summary, plots, video, logs), and the
-# pendulum-world push experiment (scripts/pendulum.sh, into out/pendulum/). Prints where
+# loop (scripts/sim-demo.sh, into out/sim/: summary, plots, video, logs), one push
+# taken by capture steps and by the open loop side by side (scripts/push-video.sh, into
+# out/push-video/), and the pendulum-world push experiment (scripts/pendulum.sh, into
+# out/pendulum/). Prints where
 # everything is, and as its last line the simulator's one-line JSON summary.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -18,5 +20,11 @@ echo "== pendulum world: push experiment (out/pendulum/)" >&2
 mkdir -p out/pendulum
 bash scripts/pendulum.sh > out/pendulum/summary.txt
 tail -n 1 out/pendulum/summary.txt >&2
+if command -v ffmpeg >/dev/null 2>&1; then
+  echo "== MuJoCo kid-size robot: one push, capture steps vs open loop (out/push-video/)" >&2
+  bash scripts/push-video.sh >&2
+else
+  echo "== (no ffmpeg: the push video is skipped)" >&2
+fi
 echo "== MuJoCo robot (out/sim/)" >&2
 bash scripts/sim-demo.sh

@@ -23,8 +23,8 @@ use capture_step_sim::plot::{
     write_push_traces, write_stability_map, write_survival_plot, write_walk_plots,
 };
 use capture_step_sim::push::{
-    Provenance, Push, StatsSettings, SweepSettings, Trigger, push_run, push_stats, sweep,
-    sweep_summary,
+    Provenance, Push, PushOutcome, StatsSettings, SweepSettings, Trigger, push_run, push_stats,
+    sweep, sweep_summary,
 };
 use capture_step_sim::schedule::{Schedule, SegmentResult, segment_results};
 use capture_step_sim::sim::{Scenario, run_schedule};
@@ -182,6 +182,10 @@ enum Cmd {
         /// Write the walk plots of the pushed run into this folder.
         #[arg(long)]
         plot: Option<PathBuf>,
+        /// Write a video of the pushed run here (.mp4, or .gif); needs the `video`
+        /// feature and ffmpeg.
+        #[arg(long)]
+        video: Option<PathBuf>,
         /// A partial config.toml applied on top of the robot's.
         #[arg(long)]
         overrides: Option<PathBuf>,
@@ -684,6 +688,7 @@ fn run(cli: Cli) -> Result<(), SimError> {
             json,
             csv,
             plot,
+            video,
             overrides,
             faults,
         } => {
@@ -703,7 +708,8 @@ fn run(cli: Cli) -> Result<(), SimError> {
                 trigger,
                 observe,
             };
-            let (outcome, result) = push_run(&robot, command, !open_loop, &push, seed)?;
+            let (outcome, result) =
+                push_with_video(&robot, command, !open_loop, &push, seed, video.as_deref())?;
             let line = encode(&PushOutput {
                 robot: &robot.name,
                 command,
@@ -1006,6 +1012,55 @@ fn run_with_video(
     let frames = writer.finish()?;
     eprintln!("wrote {} ({frames} frames)", path.display());
     Ok(result)
+}
+
+#[cfg(feature = "video")]
+fn push_with_video(
+    robot: &Robot,
+    command: [f32; 3],
+    closed_loop: bool,
+    push: &Push,
+    seed: u64,
+    video: Option<&std::path::Path>,
+) -> Result<(PushOutcome, capture_step_sim::WalkResult), SimError> {
+    let Some(path) = video else {
+        return push_run(robot, command, closed_loop, push, seed);
+    };
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|source| SimError::Io {
+            path: dir.to_path_buf(),
+            source,
+        })?;
+    }
+    let mut writer = capture_step_sim::video::VideoWriter::new(&robot.model, path, 25)?;
+    let result = capture_step_sim::push::push_run_with(
+        robot,
+        command,
+        closed_loop,
+        push,
+        seed,
+        |data, time| writer.frame(data, time),
+    )?;
+    let frames = writer.finish()?;
+    eprintln!("wrote {} ({frames} frames)", path.display());
+    Ok(result)
+}
+
+#[cfg(not(feature = "video"))]
+fn push_with_video(
+    robot: &Robot,
+    command: [f32; 3],
+    closed_loop: bool,
+    push: &Push,
+    seed: u64,
+    video: Option<&std::path::Path>,
+) -> Result<(PushOutcome, capture_step_sim::WalkResult), SimError> {
+    if video.is_some() {
+        return Err(SimError::Scenario(
+            "--video needs a build with `--features video` (and ffmpeg)".into(),
+        ));
+    }
+    push_run(robot, command, closed_loop, push, seed)
 }
 
 #[cfg(not(feature = "video"))]

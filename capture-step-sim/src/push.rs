@@ -390,18 +390,27 @@ pub fn push_run(
     push: &Push,
     seed: u64,
 ) -> Result<(PushOutcome, crate::sim::WalkResult), SimError> {
+    push_run_with(robot, command, closed_loop, push, seed, |_, _| Ok(()))
+}
+
+/// [`push_run`], calling `on_tick` with the physics state and the time after every
+/// control tick (the video writer's hook).
+pub fn push_run_with(
+    robot: &Robot,
+    command: [f32; 3],
+    closed_loop: bool,
+    push: &Push,
+    seed: u64,
+    on_tick: impl FnMut(
+        &mut mujoco_rs::prelude::MjData<std::sync::Arc<mujoco_rs::prelude::MjModel>>,
+        f64,
+    ) -> Result<(), SimError>,
+) -> Result<(PushOutcome, crate::sim::WalkResult), SimError> {
     push.validate()?;
     let mut scenario = Scenario::walk(command, push.run_duration());
     scenario.closed_loop = closed_loop;
     let schedule = Schedule::single(scenario.stand_time, command);
-    let result = run_pushed(
-        robot,
-        &scenario,
-        Some(&schedule),
-        Some(push),
-        seed,
-        |_, _| Ok(()),
-    )?;
+    let result = run_pushed(robot, &scenario, Some(&schedule), Some(push), seed, on_tick)?;
     let applied = result.push;
     let fell_at = result.summary.fell_at_s;
     let fell_after_push = match (applied, fell_at) {
