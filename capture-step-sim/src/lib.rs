@@ -44,7 +44,11 @@ pub mod faults;
 #[cfg(feature = "mujoco")]
 pub mod log;
 #[cfg(feature = "mujoco")]
+pub mod mapped_joint;
+#[cfg(feature = "mujoco")]
 pub mod plot;
+#[cfg(feature = "mujoco")]
+pub mod pulse;
 #[cfg(feature = "mujoco")]
 pub mod push;
 #[cfg(feature = "mujoco")]

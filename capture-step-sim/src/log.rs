@@ -11,7 +11,7 @@
 //! sole centre and heading) in the frame of the support foot state estimation reports.
 
 use crate::error::SimError;
-use crate::sim::TruthState;
+use capture_step_core::joints::JOINT_COUNT;
 use capture_step_core::{ImuReading, JointArray, JointId, Mode, Sensors, Telemetry};
 use std::path::Path;
 
@@ -257,6 +257,35 @@ pub fn write_csv(path: &Path, rows: &[LogRow]) -> Result<(), SimError> {
         path: path.to_path_buf(),
         source,
     })
+}
+
+/// Ground truth of one tick (goes to the log, never to the controller).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TruthState {
+    /// Whole-robot CoM, world, m.
+    pub com: [f64; 3],
+    /// CoM velocity (finite difference over the last control period), world, m/s.
+    pub com_velocity: [f64; 3],
+    /// Trunk origin, world, m.
+    pub trunk: [f64; 3],
+    /// Trunk roll, pitch, yaw (Z-Y-X), rad.
+    pub trunk_rpy: [f64; 3],
+    /// Unwrapped trunk yaw, rad.
+    pub yaw_unwrapped: f64,
+    /// Trunk tilt from vertical, rad.
+    pub tilt: f64,
+    /// Left and right foot (ankle body origin) heights, m.
+    pub foot_z: [f64; 2],
+    /// Left and right foot (ankle body origin) x and y, world, m.
+    pub foot_xy: [[f64; 2]; 2],
+    /// Support foot from the true foot heights (5 mm hysteresis): +1 right, −1 left.
+    pub support: f32,
+    /// The realised position of the swing foot: its sole centre (x, y, m) and heading
+    /// (yaw, rad) in the frame of the support foot that *state estimation* reports
+    /// (origin at that foot's sole centre, x along its heading), from the true poses.
+    pub swing_foot: [f64; 3],
+    /// True joint angles in the core's convention, rad.
+    pub joints: [f64; JOINT_COUNT],
 }
 
 #[cfg(test)]

@@ -17,7 +17,7 @@
 //! noise stream's draws are the same with and without faults.
 
 use crate::faults::FaultConfig;
-use crate::robot::MappedJoint;
+use crate::mapped_joint::MappedJoint;
 use capture_step_core::estimation::AttitudeSource;
 use capture_step_core::joints::JOINT_COUNT;
 use capture_step_core::{Config, ImuReading, JointArray, JointId, Sensors};

@@ -13,6 +13,7 @@
 use crate::error::SimError;
 use crate::faults::{FaultConfig, FaultReport};
 use crate::log::LogRow;
+pub use crate::log::TruthState;
 use crate::robot::{Robot, config_error};
 use crate::schedule::{Request, Schedule};
 use crate::sensors::{SensorModel, Snapshot};
@@ -153,7 +154,7 @@ pub struct WalkResult {
     pub log: Vec<LogRow>,
     /// When and how the push of [`run_pushed`] was applied (`None`: no push asked, or
     /// its trigger never came).
-    pub push: Option<crate::push::AppliedPush>,
+    pub push: Option<crate::pulse::AppliedPush>,
 }
 
 /// Trunk tilt beyond which the robot counts as fallen, rad (45°).
@@ -206,7 +207,7 @@ pub fn run_pushed(
     robot: &Robot,
     scenario: &Scenario,
     schedule: Option<&Schedule>,
-    push: Option<&crate::push::Push>,
+    push: Option<&crate::pulse::Push>,
     seed: u64,
     mut on_tick: impl FnMut(&mut MjData<Arc<MjModel>>, f64) -> Result<(), SimError>,
 ) -> Result<WalkResult, SimError> {
@@ -214,7 +215,7 @@ pub fn run_pushed(
     if let Some(p) = push {
         p.validate()?;
     }
-    let mut pulse = push.map(|p| crate::push::Pulse::new(p, timestep_of(robot)));
+    let mut pulse = push.map(|p| crate::pulse::Pulse::new(p, timestep_of(robot)));
     let wall = Instant::now();
     let config = robot.config;
     let model = Arc::clone(&robot.model);
@@ -525,35 +526,6 @@ fn trunk_euler(robot: &Robot, data: &MjData<Arc<MjModel>>) -> (f64, f64, f64) {
     let roll = libm::atan2(m[7], m[8]);
     let yaw = libm::atan2(m[3], m[0]);
     (roll, pitch, yaw)
-}
-
-/// Ground truth of one tick (goes to the log, never to the controller).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct TruthState {
-    /// Whole-robot CoM, world, m.
-    pub com: [f64; 3],
-    /// CoM velocity (finite difference over the last control period), world, m/s.
-    pub com_velocity: [f64; 3],
-    /// Trunk origin, world, m.
-    pub trunk: [f64; 3],
-    /// Trunk roll, pitch, yaw (Z-Y-X), rad.
-    pub trunk_rpy: [f64; 3],
-    /// Unwrapped trunk yaw, rad.
-    pub yaw_unwrapped: f64,
-    /// Trunk tilt from vertical, rad.
-    pub tilt: f64,
-    /// Left and right foot (ankle body origin) heights, m.
-    pub foot_z: [f64; 2],
-    /// Left and right foot (ankle body origin) x and y, world, m.
-    pub foot_xy: [[f64; 2]; 2],
-    /// Support foot from the true foot heights (5 mm hysteresis): +1 right, −1 left.
-    pub support: f32,
-    /// The realised position of the swing foot: its sole centre (x, y, m) and heading
-    /// (yaw, rad) in the frame of the support foot that *state estimation* reports
-    /// (origin at that foot's sole centre, x along its heading), from the true poses.
-    pub swing_foot: [f64; 3],
-    /// True joint angles in the core's convention, rad.
-    pub joints: [f64; JOINT_COUNT],
 }
 
 impl TruthState {
