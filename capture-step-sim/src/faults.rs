@@ -160,13 +160,7 @@ impl FaultConfig {
     /// Checks every field; the error is `(field, reason)` (the field as a TOML path
     /// inside `[faults]`).
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
-        let range = |name: &'static str, v: f64, lo: f64, hi: f64| {
-            if v.is_finite() && (lo..=hi).contains(&v) {
-                Ok(())
-            } else {
-                Err((name, format!("must lie within [{lo}, {hi}], not {v}")))
-            }
-        };
+        let range = crate::sensors::check_range;
         range("noise_scale", self.noise_scale, 0.0, 20.0)?;
         if let Some(l) = self.latency {
             range("latency", l, 0.0, 0.5)?;

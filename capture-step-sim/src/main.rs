@@ -464,13 +464,19 @@ fn parse_range(text: &str) -> Result<[f64; 2], String> {
     Ok([num(a)?, num(b)?])
 }
 
-fn write(path: &PathBuf, text: &str) -> Result<(), SimError> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|source| SimError::Io {
+/// Creates the folder `path` lies in (nothing for a bare file name).
+fn create_parent_dir(path: &std::path::Path) -> Result<(), SimError> {
+    match path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        Some(dir) => std::fs::create_dir_all(dir).map_err(|source| SimError::Io {
             path: dir.to_path_buf(),
             source,
-        })?;
+        }),
+        None => Ok(()),
     }
+}
+
+fn write(path: &PathBuf, text: &str) -> Result<(), SimError> {
+    create_parent_dir(path)?;
     std::fs::write(path, text).map_err(|source| SimError::Io {
         path: path.clone(),
         source,
@@ -588,12 +594,7 @@ fn run(cli: Cli) -> Result<(), SimError> {
             };
             let line = encode(&output)?;
             if let Some(path) = &csv {
-                if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-                    std::fs::create_dir_all(dir).map_err(|source| SimError::Io {
-                        path: dir.to_path_buf(),
-                        source,
-                    })?;
-                }
+                create_parent_dir(path)?;
                 write_csv(path, &result.log)?;
                 eprintln!("wrote {}", path.display());
             }
@@ -718,12 +719,7 @@ fn run(cli: Cli) -> Result<(), SimError> {
                 fault_report: &result.summary.fault_report,
             })?;
             if let Some(path) = &csv {
-                if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-                    std::fs::create_dir_all(dir).map_err(|source| SimError::Io {
-                        path: dir.to_path_buf(),
-                        source,
-                    })?;
-                }
+                create_parent_dir(path)?;
                 write_csv(path, &result.log)?;
                 eprintln!("wrote {}", path.display());
             }
@@ -988,6 +984,16 @@ fn run(cli: Cli) -> Result<(), SimError> {
     }
 }
 
+/// A video writer for `path` (its folder created), 25 frames/s.
+#[cfg(feature = "video")]
+fn open_video(
+    robot: &Robot,
+    path: &std::path::Path,
+) -> Result<capture_step_sim::video::VideoWriter, SimError> {
+    create_parent_dir(path)?;
+    capture_step_sim::video::VideoWriter::new(&robot.model, path, 25)
+}
+
 #[cfg(feature = "video")]
 fn run_with_video(
     robot: &Robot,
@@ -999,13 +1005,8 @@ fn run_with_video(
     let Some(path) = video else {
         return run_schedule(robot, scenario, schedule, seed, |_, _| Ok(()));
     };
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|source| SimError::Io {
-            path: dir.to_path_buf(),
-            source,
-        })?;
-    }
-    let mut writer = capture_step_sim::video::VideoWriter::new(&robot.model, path, 25)?;
+    create_parent_dir(path)?;
+    let mut writer = open_video(robot, path)?;
     let result = run_schedule(robot, scenario, schedule, seed, |data, time| {
         writer.frame(data, time)
     })?;
@@ -1026,13 +1027,8 @@ fn push_with_video(
     let Some(path) = video else {
         return push_run(robot, command, closed_loop, push, seed);
     };
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|source| SimError::Io {
-            path: dir.to_path_buf(),
-            source,
-        })?;
-    }
-    let mut writer = capture_step_sim::video::VideoWriter::new(&robot.model, path, 25)?;
+    create_parent_dir(path)?;
+    let mut writer = open_video(robot, path)?;
     let result = capture_step_sim::push::push_run_with(
         robot,
         command,
@@ -1056,11 +1052,15 @@ fn push_with_video(
     video: Option<&std::path::Path>,
 ) -> Result<(PushOutcome, capture_step_sim::WalkResult), SimError> {
     if video.is_some() {
-        return Err(SimError::Scenario(
-            "--video needs a build with `--features video` (and ffmpeg)".into(),
-        ));
+        return Err(video_not_built());
     }
     push_run(robot, command, closed_loop, push, seed)
+}
+
+/// The error of `--video` in a build without the `video` feature.
+#[cfg(not(feature = "video"))]
+fn video_not_built() -> SimError {
+    SimError::Scenario("--video needs a build with `--features video` (and ffmpeg)".into())
 }
 
 #[cfg(not(feature = "video"))]
@@ -1072,9 +1072,7 @@ fn run_with_video(
     video: Option<&std::path::Path>,
 ) -> Result<capture_step_sim::WalkResult, SimError> {
     if video.is_some() {
-        return Err(SimError::Scenario(
-            "--video needs a build with `--features video` (and ffmpeg)".into(),
-        ));
+        return Err(video_not_built());
     }
     run_schedule(robot, scenario, schedule, seed, |_, _| Ok(()))
 }
