@@ -71,6 +71,10 @@ struct Args {
     /// Turn off the lateral tipping guard (Eq. 27 as printed).
     #[arg(long)]
     no_tipping_guard: bool,
+    /// The predictive filter's blend gain k of Eq. (26), 1/(m or m/s) (default: the
+    /// controller's, the paper's 0.5).
+    #[arg(long, value_name = "K")]
+    filter_gain: Option<f64>,
     /// Number of random push phases.
     #[arg(long, value_name = "N", default_value_t = 200, value_parser = clap::value_parser!(u32).range(1..=100_000))]
     phases: u32,
@@ -159,6 +163,9 @@ fn experiment(args: &Args) -> Result<Experiment, String> {
         ..FootstepConfig::default()
     };
     config.lateral_tipping_guard = !args.no_tipping_guard;
+    if let Some(k) = args.filter_gain {
+        config.filter_gain = k as f32;
+    }
     if args.deadbeat {
         config.sagittal_step = SagittalStepStrategy::NextStepDeadbeat;
     }
@@ -221,8 +228,17 @@ fn print_phase_report(e: &Experiment, report: &Report, details: &[(Direction, Ve
         e.phases
     );
     println!(
-        "{:<10} {:>8} {:>8} {:>8} {:>8} {:>10} {:>10} {:>10}",
-        "direction", "median", "p5", "min", "max", "CS med", "bound med", "bound p5"
+        "{:<10} {:>8} {:>8} {:>8} {:>8} {:>10} {:>10} {:>10} {:>12} {:>12}",
+        "direction",
+        "median",
+        "p5",
+        "min",
+        "max",
+        "CS med",
+        "bound med",
+        "bound p5",
+        "delay med",
+        "delay p5"
     );
     for (d, records) in details {
         let Some(stats) = report.get(*d).phase_ratio else {
@@ -233,8 +249,9 @@ fn print_phase_report(e: &Experiment, report: &Report, details: &[(Direction, Ve
         let ratio = |r: Option<&&PhaseRecord>| r.and_then(|r| r.ratio()).unwrap_or(f64::NAN);
         let mut bounds: Vec<f64> = records.iter().map(|r| r.bound).collect();
         let mut limits: Vec<f64> = records.iter().map(|r| r.capture_step).collect();
+        let delay = report.get(*d).delay_aware_ratio;
         println!(
-            "{:<10} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>10.2} {:>10.3} {:>10.3}",
+            "{:<10} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>10.2} {:>10.3} {:>10.3} {:>12.3} {:>12.3}",
             d.name(),
             stats.median,
             stats.p5,
@@ -243,8 +260,28 @@ fn print_phase_report(e: &Experiment, report: &Report, details: &[(Direction, Ve
             quantile(&mut limits, 0.5),
             quantile(&mut bounds.clone(), 0.5),
             quantile(&mut bounds, 0.05),
+            delay.map_or(f64::NAN, |s| s.median),
+            delay.map_or(f64::NAN, |s| s.p5),
         );
     }
+    println!(
+        "(delay med / delay p5: the same ratios to the delay-aware bound, what any controller sampled every period can recover seeing the state the sensor's delay late)"
+    );
+    let ceilings: Vec<String> = details
+        .iter()
+        .map(|(d, records)| {
+            let mut r: Vec<f64> = records
+                .iter()
+                .filter(|r| r.bound > 0.0)
+                .map(|r| r.delay_aware_bound / r.bound)
+                .collect();
+            format!("{} {:.3}", d.name(), quantile(&mut r, 0.05))
+        })
+        .collect();
+    println!(
+        "ceiling: p5 of delay-aware bound / bound, the best p5 any such controller could reach: {}",
+        ceilings.join(", ")
+    );
     for (d, records) in details {
         let (worst, n) = worst_phases(records);
         let rows: Vec<String> = worst
@@ -252,19 +289,20 @@ fn print_phase_report(e: &Experiment, report: &Report, details: &[(Direction, Ve
             .take(n)
             .map(|r| {
                 format!(
-                    "{:.2}s/{}: {:.2}/{:.3}",
+                    "{:.2}s/{}: {:.2}/{:.3}/{:.3}",
                     r.time_in_step,
                     match r.support {
                         Side::Left => "L",
                         Side::Right => "R",
                     },
                     r.capture_step,
-                    r.bound
+                    r.bound,
+                    r.delay_aware_bound
                 )
             })
             .collect();
         println!(
-            "worst 5 % {:<8} (time in step/support: CS/bound) {}",
+            "worst 5 % {:<8} (time in step/support: CS/bound/delay-aware bound) {}",
             d.name(),
             rows.join(", ")
         );
@@ -308,19 +346,28 @@ fn main() {
         Err(e) => fail(&e.to_string()),
     };
     println!(
-        "{:<10} {:>10} {:>13} {:>15} {:>8} {:>8}",
-        "direction", "open_loop", "capture_step", "capturability", "CS/OL", "CS/cap"
+        "{:<10} {:>10} {:>13} {:>15} {:>12} {:>8} {:>8} {:>8}",
+        "direction",
+        "open_loop",
+        "capture_step",
+        "capturability",
+        "delay-aware",
+        "CS/OL",
+        "CS/cap",
+        "CS/delay"
     );
     for d in Direction::ALL {
         let r = report.get(d);
         println!(
-            "{:<10} {:>10.2} {:>13.2} {:>15.2} {:>8.2} {:>8.2}",
+            "{:<10} {:>10.2} {:>13.2} {:>15.2} {:>12.2} {:>8.2} {:>8.2} {:>8.2}",
             d.name(),
             r.open_loop,
             r.capture_step,
             r.capturability_limit,
+            r.delay_aware_limit,
             r.capture_step / r.open_loop.max(1e-9),
-            r.capture_step / r.capturability_limit.max(1e-9)
+            r.capture_step / r.capturability_limit.max(1e-9),
+            r.capture_step / r.delay_aware_limit.max(1e-9)
         );
     }
     if experiment.per_phase {

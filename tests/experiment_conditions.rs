@@ -157,6 +157,7 @@ fn phase_ratio_statistics() {
         support: Side::Right,
         capture_step,
         bound,
+        delay_aware_bound: bound / 2.0,
     };
     // Ratios 0.1 … 2.0 in steps of 0.1 (20 values) plus one with no bound.
     let mut records: Vec<PhaseRecord> = (1..=20).map(|k| record(k as f64, 10.0)).collect();
@@ -167,6 +168,10 @@ fn phase_ratio_statistics() {
     assert_eq!(s.p5, 0.1);
     assert!((s.median - 1.05).abs() < 1e-12);
     assert_eq!(PhaseRatioStats::of(&[record(1.0, 0.0)]), None);
+    // Against the delay-aware bound (half the bound here): twice the ratios.
+    let d = PhaseRatioStats::of_delay_aware(&records).unwrap();
+    assert_eq!((d.phases, d.p5), (20, 0.2));
+    assert!((d.median - 2.1).abs() < 1e-12);
 }
 
 #[test]

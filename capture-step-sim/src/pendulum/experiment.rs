@@ -157,6 +157,21 @@ impl Simulation {
     }
 }
 
+/// The largest push magnitude in [0, 20] m/s for which `ok` holds, by bisection to
+/// 1e-4 m/s (`ok` is monotone: a larger push is never easier); 0 if the unpushed state
+/// already fails.
+fn bisect_largest(ok: impl Fn(f64) -> bool) -> f64 {
+    let (mut lo, mut hi) = (0.0, 20.0);
+    if !ok(lo) {
+        return 0.0;
+    }
+    while hi - lo > 1e-4 {
+        let mid = 0.5 * (lo + hi);
+        if ok(mid) { lo = mid } else { hi = mid }
+    }
+    lo
+}
+
 /// SplitMix64, for reproducible push phases.
 #[derive(Clone, Debug)]
 pub struct SplitMix64(pub u64);
@@ -246,6 +261,7 @@ impl Experiment {
             seed: self.seed,
             deadbeat: self.config.sagittal_step == SagittalStepStrategy::NextStepDeadbeat,
             tipping_guard: self.config.lateral_tipping_guard,
+            filter_gain: self.config.filter_gain as f64,
         }
     }
 
@@ -483,16 +499,77 @@ impl Experiment {
                     delay,
                 )
             };
-            let (mut lo, mut hi) = (0.0, 20.0);
-            if !ok(lo) {
-                out.push(0.0);
-                continue;
-            }
-            while hi - lo > 1e-4 {
-                let mid = 0.5 * (lo + hi);
-                if ok(mid) { lo = mid } else { hi = mid }
-            }
-            out.push(lo);
+            out.push(bisect_largest(ok));
+        }
+        Ok(out)
+    }
+
+    /// Per phase, the largest push after which the state is still ∞-step capturable by a
+    /// controller sampled at the control period that sees the state the sensor's delay
+    /// late (bisection to 1e-4 m/s): the *delay-aware bound*.
+    ///
+    /// A push during tick n is in the state measured at tick n + 1 and reaches the
+    /// controller k = `latency_ticks` ticks later, so the commands of ticks n … n + k are
+    /// computed without it: any such controller does what it would have done unpushed —
+    /// the same ZMP offsets, the same step times, the same footsteps relative to the CoM
+    /// (the world's convention: the swing foot is placed relative to the body, so a step
+    /// in that window already moves with the push). Those commands, taken from the
+    /// unpushed walk, are replayed on a pushed copy of the world through the world's own
+    /// integrator. From tick n + k + 1 on the controller may act freely: the state must
+    /// lie in the ∞-step capture region of its support then, first step no earlier than
+    /// the minimum step duration after its last exchange (Koolen et al.'s regions,
+    /// [`CaptureRegions`]).
+    ///
+    /// The unpushed walk is the capture-step walker's own undisturbed gait (on its
+    /// nominal orbit, `tests/nominal_invariant.rs`); nothing else of the controller
+    /// enters. It is an upper bound for every sampled controller with that delay: it
+    /// ignores the sensor's noise and treats each axis on its own. Unlike
+    /// [`capturable_push_per_phase`](Self::capturable_push_per_phase) (which acts at the
+    /// push's instant) it charges the rest of the push's tick even without delay.
+    pub fn delay_aware_push_per_phase(
+        &self,
+        direction: Direction,
+    ) -> Result<Vec<f64>, ConfigError> {
+        let blind_ticks = self.sensor.latency_ticks + 1;
+        let snapshots = self.snapshots(WalkerKind::CaptureStep)?;
+        let regions = CaptureRegions::new(&self.limits);
+        let u = direction.unit();
+        let mut out = Vec::with_capacity(self.phases);
+        for phase in self.push_phases() {
+            let dt = snapshots[0].dt;
+            let index = ((phase / dt).floor() as usize).min(snapshots.len() - 1);
+            let offset = (phase - index as f64 * dt).clamp(0.0, dt);
+            // The unpushed walk's commands over the blind ticks.
+            let mut unpushed = snapshots[index].clone();
+            let commands: Vec<_> = (0..blind_ticks)
+                .map(|_| {
+                    let m = unpushed.measurement();
+                    let truth = unpushed.world.com_in_support_frame();
+                    let command = unpushed.walker.tick(&m, &truth);
+                    unpushed.world.advance(&command, dt, None);
+                    command
+                })
+                .collect();
+            let start = snapshots[index].world;
+            let ok = |magnitude: f64| {
+                let mut world = start;
+                let push = Push {
+                    offset,
+                    delta_velocity: [u[0] * magnitude, u[1] * magnitude],
+                };
+                for (tick, command) in commands.iter().enumerate() {
+                    world.advance(command, dt, (tick == 0).then_some(push));
+                }
+                let finite = world
+                    .com_position
+                    .iter()
+                    .chain(&world.com_velocity)
+                    .all(|v| v.is_finite());
+                let first_step_delay =
+                    (self.limits.min_step_duration - world.time_in_step).max(0.0);
+                finite && regions.capturable(world.capture_point(), world.support, first_step_delay)
+            };
+            out.push(bisect_largest(ok));
         }
         Ok(out)
     }
@@ -500,14 +577,25 @@ impl Experiment {
     /// The capturability bound on the grid: the largest grid push that leaves the state
     /// capturable at the required fraction of phases.
     pub fn capturability_limit(&self, direction: Direction) -> Result<f64, ConfigError> {
-        let mut per_phase = self.capturable_push_per_phase(direction)?;
+        Ok(self.limit_on_grid(self.capturable_push_per_phase(direction)?))
+    }
+
+    /// The delay-aware bound on the grid: the largest grid push that leaves the state
+    /// capturable after the sensor's delay ([`delay_aware_push_per_phase`](Self::delay_aware_push_per_phase))
+    /// at the required fraction of phases.
+    pub fn delay_aware_limit(&self, direction: Direction) -> Result<f64, ConfigError> {
+        Ok(self.limit_on_grid(self.delay_aware_push_per_phase(direction)?))
+    }
+
+    /// The largest grid value that the required fraction of `per_phase` reaches.
+    fn limit_on_grid(&self, mut per_phase: Vec<f64>) -> f64 {
         per_phase.sort_by(|a, b| b.total_cmp(a));
         let needed = (self.required_fraction * per_phase.len() as f64).ceil() as usize;
         let value = per_phase
             .get(needed.saturating_sub(1))
             .copied()
             .unwrap_or(0.0);
-        Ok((value / self.grid_step + 1e-9).floor() * self.grid_step)
+        (value / self.grid_step + 1e-9).floor() * self.grid_step
     }
 
     /// Per phase, the capture-step walker's limit at that phase: the largest grid push
@@ -545,13 +633,14 @@ impl Experiment {
     pub fn phase_records(&self, direction: Direction) -> Result<Vec<PhaseRecord>, ConfigError> {
         let snapshots = self.snapshots(WalkerKind::CaptureStep)?;
         let bounds = self.capturable_push_per_phase(direction)?;
+        let delay_aware = self.delay_aware_push_per_phase(direction)?;
         let limits = self.capture_step_push_per_phase(direction)?;
         let dt = snapshots.first().map_or(0.01, |s| s.dt);
         Ok(self
             .push_phases()
             .into_iter()
-            .zip(bounds.into_iter().zip(limits))
-            .map(|(phase, (bound, capture_step))| {
+            .zip(bounds.into_iter().zip(delay_aware).zip(limits))
+            .map(|(phase, ((bound, delay_aware_bound), capture_step))| {
                 let index = ((phase / dt).floor() as usize).min(snapshots.len() - 1);
                 let w = &snapshots[index].world;
                 PhaseRecord {
@@ -560,6 +649,7 @@ impl Experiment {
                     support: w.support,
                     capture_step,
                     bound,
+                    delay_aware_bound,
                 }
             })
             .collect())
@@ -590,7 +680,9 @@ impl Experiment {
                                 open_loop: self.largest_survived(WalkerKind::OpenLoop, d)?,
                                 capture_step: self.largest_survived(WalkerKind::CaptureStep, d)?,
                                 capturability_limit: self.capturability_limit(d)?,
+                                delay_aware_limit: self.delay_aware_limit(d)?,
                                 phase_ratio: PhaseRatioStats::of(&records),
+                                delay_aware_ratio: PhaseRatioStats::of_delay_aware(&records),
                             },
                             records,
                         ))
@@ -652,6 +744,9 @@ pub struct PhaseRecord {
     /// The capturability bound at this phase
     /// ([`Experiment::capturable_push_per_phase`]), m/s.
     pub bound: f64,
+    /// The delay-aware bound at this phase
+    /// ([`Experiment::delay_aware_push_per_phase`]), m/s.
+    pub delay_aware_bound: f64,
 }
 
 impl PhaseRecord {
@@ -659,6 +754,11 @@ impl PhaseRecord {
     /// state already outside the capture region).
     pub fn ratio(&self) -> Option<f64> {
         (self.bound > 0.0).then(|| self.capture_step / self.bound)
+    }
+
+    /// capture_step / delay-aware bound, or `None` if that bound is not positive.
+    pub fn delay_aware_ratio(&self) -> Option<f64> {
+        (self.delay_aware_bound > 0.0).then(|| self.capture_step / self.delay_aware_bound)
     }
 }
 
@@ -676,7 +776,20 @@ pub struct PhaseRatioStats {
 impl PhaseRatioStats {
     /// The statistics of `records`' ratios; `None` if none has a positive bound.
     pub fn of(records: &[PhaseRecord]) -> Option<Self> {
-        let mut ratios: Vec<f64> = records.iter().filter_map(PhaseRecord::ratio).collect();
+        Self::of_ratios(records.iter().filter_map(PhaseRecord::ratio).collect())
+    }
+
+    /// The statistics of `records`' ratios to the delay-aware bound.
+    pub fn of_delay_aware(records: &[PhaseRecord]) -> Option<Self> {
+        Self::of_ratios(
+            records
+                .iter()
+                .filter_map(PhaseRecord::delay_aware_ratio)
+                .collect(),
+        )
+    }
+
+    fn of_ratios(mut ratios: Vec<f64>) -> Option<Self> {
         if ratios.is_empty() {
             return None;
         }
@@ -705,9 +818,14 @@ pub struct DirectionResult {
     pub capture_step: f64,
     /// The capturability bound.
     pub capturability_limit: f64,
+    /// The delay-aware bound ([`Experiment::delay_aware_limit`]); equal to the
+    /// capturability bound without delay.
+    pub delay_aware_limit: f64,
     /// The per-phase ratios capture_step / bound, if computed
     /// ([`Experiment::per_phase`]).
     pub phase_ratio: Option<PhaseRatioStats>,
+    /// The per-phase ratios capture_step / delay-aware bound, if computed.
+    pub delay_aware_ratio: Option<PhaseRatioStats>,
 }
 
 /// The conditions an experiment ran under.
@@ -733,6 +851,8 @@ pub struct Conditions {
     pub deadbeat: bool,
     /// The lateral tipping guard is on.
     pub tipping_guard: bool,
+    /// The predictive filter's blend gain k of Eq. (26), 1/(m or m/s).
+    pub filter_gain: f64,
 }
 
 /// A JSON number: up to six decimals, trailing zeros trimmed (one kept); `null` if not
@@ -765,7 +885,7 @@ impl Conditions {
                 .join(", ")
         };
         format!(
-            "{{\"latency\": {}, \"controller_latency\": {}, \"noise\": [{}], \"command\": [{}], \"zmp\": \"{}\", \"foot\": [{}], \"phases\": {}, \"seed\": {}, \"deadbeat\": {}, \"tipping_guard\": {}}}",
+            "{{\"latency\": {}, \"controller_latency\": {}, \"noise\": [{}], \"command\": [{}], \"zmp\": \"{}\", \"foot\": [{}], \"phases\": {}, \"seed\": {}, \"deadbeat\": {}, \"tipping_guard\": {}, \"filter_gain\": {}}}",
             json_number(self.latency),
             json_number(self.controller_latency),
             list(&self.noise),
@@ -775,7 +895,8 @@ impl Conditions {
             self.phases,
             self.seed,
             self.deadbeat,
-            self.tipping_guard
+            self.tipping_guard,
+            json_number(self.filter_gain)
         )
     }
 }
@@ -823,19 +944,23 @@ impl Report {
             .iter()
             .map(|&d| {
                 let r = self.get(d);
-                let phase_ratio = r.phase_ratio.map_or(String::new(), |p| {
-                    format!(
-                        ", \"phase_ratio\": {{\"median\": {:.3}, \"p5\": {:.3}, \"phases\": {}}}",
-                        p.median, p.p5, p.phases
-                    )
-                });
+                let stats = |key: &str, p: Option<PhaseRatioStats>| {
+                    p.map_or(String::new(), |p| {
+                        format!(
+                            ", \"{key}\": {{\"median\": {:.3}, \"p5\": {:.3}, \"phases\": {}}}",
+                            p.median, p.p5, p.phases
+                        )
+                    })
+                };
                 format!(
-                    "\"{}\": {{\"open_loop\": {:.2}, \"capture_step\": {:.2}, \"capturability_limit\": {:.2}{}}}",
+                    "\"{}\": {{\"open_loop\": {:.2}, \"capture_step\": {:.2}, \"capturability_limit\": {:.2}, \"delay_aware_limit\": {:.2}{}{}}}",
                     d.name(),
                     r.open_loop,
                     r.capture_step,
                     r.capturability_limit,
-                    phase_ratio
+                    r.delay_aware_limit,
+                    stats("phase_ratio", r.phase_ratio),
+                    stats("delay_aware_ratio", r.delay_aware_ratio),
                 )
             })
             .collect();
