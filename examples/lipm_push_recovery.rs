@@ -265,7 +265,7 @@ fn print_phase_report(e: &Experiment, report: &Report, details: &[(Direction, Ve
         );
     }
     println!(
-        "(delay med / delay p5: the same ratios to the delay-aware bound, what any controller sampled every period can recover seeing the state the sensor's delay late)"
+        "(delay med / delay p5: the same ratios to the delay-aware bound, what a controller sampled every period that walks this gait can recover seeing the state the sensor's delay late)"
     );
     let ceilings: Vec<String> = details
         .iter()
@@ -279,7 +279,7 @@ fn print_phase_report(e: &Experiment, report: &Report, details: &[(Direction, Ve
         })
         .collect();
     println!(
-        "ceiling: p5 of delay-aware bound / bound, the best p5 any such controller could reach: {}",
+        "ceiling: p5 of delay-aware bound / bound, the best p5 such a controller could reach: {}",
         ceilings.join(", ")
     );
     for (d, records) in details {

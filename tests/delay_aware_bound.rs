@@ -4,11 +4,13 @@
 //! must never beat it (its survival implies the bound's condition, state for state);
 //! against the instant-knowledge bound, which it can never exceed; and against the free
 //! pendulum's closed form for the push's deviation where no exchange falls in the blind
-//! window (a second derivation of the replay through the world's integrator).
+//! window (a second derivation of the replay through the world's integrator); and the
+//! blind window's length against what the walker actually measures.
 
+use capture_step::pendulum_world::Push;
 use capture_step::pendulum_world::capturability::CaptureRegions;
 use capture_step::pendulum_world::experiment::{Direction, Experiment, WalkerKind};
-use capture_step::pendulum_world::walkers::Sensor;
+use capture_step::pendulum_world::walkers::{Sensor, ZmpRealisation};
 use capture_step_core::footstep::{FootstepConfig, SagittalStepStrategy};
 use capture_step_core::types::Command;
 
@@ -153,5 +155,61 @@ fn under_the_papers_conditions_capture_steps_reach_the_delay_aware_bound() {
         let p5 = ceiling[(0.05 * ceiling.len() as f64).ceil() as usize - 1];
         assert!(p5.is_finite() && p5 < 0.7, "{d:?}: ceiling {p5}");
         assert!(r.phase_ratio.unwrap().p5 <= p5 + 1e-9, "{d:?}");
+    }
+}
+
+#[test]
+fn the_blind_window_is_exactly_the_ticks_whose_measurements_do_not_show_the_push() {
+    // Pushed and unpushed copies of the walk, side by side: the measurements and the
+    // commands agree for `blind_ticks()` ticks from the push's, and the next
+    // measurement differs.
+    for delay in [0, 1, 5] {
+        let mut e = papers_conditions(Command::new(0.3, 0.0, 0.0), false, 8);
+        e.sensor = Sensor::gaussian(delay, 0.005, 0.05, 3);
+        e.config.latency = 0.01 * delay as f32;
+        assert_eq!(e.blind_ticks(), delay + 1);
+        let snapshots = e.snapshots(WalkerKind::CaptureStep).unwrap();
+        for index in [7, 33, 61] {
+            let mut pushed = snapshots[index].clone();
+            let mut unpushed = snapshots[index].clone();
+            let push = Push {
+                offset: 0.004,
+                delta_velocity: [0.2, -0.1],
+            };
+            for tick in 0..=e.blind_ticks() {
+                let (mp, mu) = (pushed.measurement(), unpushed.measurement());
+                if tick < e.blind_ticks() {
+                    assert_eq!(mp, mu, "delay {delay}, index {index}, tick {tick}");
+                } else {
+                    assert_ne!(mp, mu, "delay {delay}, index {index}: the push is seen");
+                    break;
+                }
+                let (tp, tu) = (
+                    pushed.world.com_in_support_frame(),
+                    unpushed.world.com_in_support_frame(),
+                );
+                let (cp, cu) = (pushed.walker.tick(&mp, &tp), unpushed.walker.tick(&mu, &tu));
+                assert_eq!(cp, cu, "delay {delay}, index {index}, tick {tick}");
+                pushed
+                    .world
+                    .advance(&cp, pushed.dt, (tick == 0).then_some(push));
+                unpushed.world.advance(&cu, unpushed.dt, None);
+            }
+        }
+    }
+}
+
+#[test]
+fn with_the_ankle_realising_the_zmp_the_bound_still_holds() {
+    // The stiff ankle is physics and reacts to the push at once, inside the blind window:
+    // the bound simulates it there, so capture steps with the ankle still never beat it.
+    let mut e = papers_conditions(Command::default(), false, 16);
+    e.zmp = ZmpRealisation::Ankle;
+    for d in [Direction::Forward, Direction::Left] {
+        let delayed = e.delay_aware_push_per_phase(d).unwrap();
+        let capture_step = e.capture_step_push_per_phase(d).unwrap();
+        for (&l, &cs) in delayed.iter().zip(&capture_step) {
+            assert!(l.is_finite() && cs <= l + 1e-4, "{d:?}: {cs} > {l}");
+        }
     }
 }

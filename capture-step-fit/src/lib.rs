@@ -773,6 +773,19 @@ pub struct Written {
     pub gain_changes: Vec<String>,
 }
 
+/// The first line of every configuration file the fit writes starts with this, followed
+/// by the logs it was fitted from and a full stop: how a tool that loads the file can
+/// tell fitted parameters from hand-set ones ([`fitted_from`]).
+pub const FITTED_HEADER: &str = "# Fitted by capture-step-fit from ";
+
+/// The logs a configuration file's text was fitted from (as its first line names them),
+/// or `None` if the text was not written by the fit.
+pub fn fitted_from(text: &str) -> Option<&str> {
+    let first = text.lines().next()?;
+    let logs = first.strip_prefix(FITTED_HEADER)?;
+    Some(logs.strip_suffix('.').unwrap_or(logs))
+}
+
 /// Writes the fitted configuration (TOML) and the report (JSON).
 pub fn write_outputs(
     report: &FitReport,
@@ -793,7 +806,7 @@ pub fn write_outputs(
             )
         });
         let text = format!(
-            "# Fitted by capture-step-fit from {}.\n{sagittal}# C = {:.5} ± {:.5} 1/s, alpha = {:.5} ± {:.5} m, delta = {:.5} ± {:.5} m,\n# omega = {:.5} ± {:.5} m, sigma = {:.5} ± {:.5} m.\n{}",
+            "{FITTED_HEADER}{}.\n{sagittal}# C = {:.5} ± {:.5} 1/s, alpha = {:.5} ± {:.5} m, delta = {:.5} ± {:.5} m,\n# omega = {:.5} ± {:.5} m, sigma = {:.5} ± {:.5} m.\n{}",
             report.summary.logs.join(", "),
             report.c.value,
             report.c.std,

@@ -190,6 +190,12 @@ fn far_parameters_and_a_com_offset_are_recovered_and_written_as_a_loadable_confi
     // No foot columns in these logs: no realised footstep, no gain change.
     assert!(report.realised_footstep.is_none() && written.gain_changes.is_empty());
     let text = std::fs::read_to_string(&toml_path).expect("read back");
+    // Its first line says it is fitted, and from which logs.
+    assert_eq!(
+        capture_step_fit::fitted_from(&text),
+        Some(report.summary.logs.join(", ").as_str())
+    );
+    assert_eq!(capture_step_fit::fitted_from("[footstep]\n"), None);
     let loaded: capture_step_core::Config =
         toml::from_str(&text).expect("the controller's Config reads it");
     loaded.validate().expect("valid configuration");

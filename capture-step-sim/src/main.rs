@@ -793,11 +793,7 @@ fn run(cli: Cli) -> Result<(), SimError> {
             let wall = std::time::Instant::now();
             let result = sweep(&robot, &settings, &pool, !quiet)?;
             let wall = wall.elapsed().as_secs_f64();
-            let provenance = Provenance {
-                config: robot_dir.join("config.toml").display().to_string(),
-                overrides: overrides.as_ref().map(|p| p.display().to_string()),
-                fitted: false,
-            };
+            let provenance = Provenance::of(&robot_dir.join("config.toml"), overrides.as_deref());
             let summary = sweep_summary(&robot.name, &result, &provenance);
             let line = serde_json::to_string_pretty(&summary)
                 .map_err(|e| SimError::Scenario(format!("cannot encode the result: {e}")))?;

@@ -620,9 +620,34 @@ pub struct Provenance {
     pub config: String,
     /// The overrides applied on top of it, if any.
     pub overrides: Option<String>,
-    /// Whether the pendulum parameters are fitted (`capture-step-sim fit`); the shipped
-    /// robot's are hand-tuned.
+    /// Whether the pendulum parameters are fitted: the overrides (or else the
+    /// configuration) were written by `capture-step-sim fit`, as their first line says
+    /// ([`capture_step_fit::fitted_from`]). The shipped robots' are hand-tuned.
     pub fitted: bool,
+    /// The logs they were fitted from, as that line names them.
+    pub fitted_from: Option<String>,
+}
+
+impl Provenance {
+    /// The provenance of a robot's `config` file with optional `overrides` on top,
+    /// from the files' first lines. The overrides decide if they set anything fitted;
+    /// an unreadable file (already loaded once, so unlikely) counts as not fitted.
+    pub fn of(config: &std::path::Path, overrides: Option<&std::path::Path>) -> Self {
+        let fitted_from = |path: &std::path::Path| {
+            std::fs::read_to_string(path)
+                .ok()
+                .and_then(|text| capture_step_fit::fitted_from(&text).map(str::to_owned))
+        };
+        let from = overrides
+            .and_then(fitted_from)
+            .or_else(|| fitted_from(config));
+        Provenance {
+            config: config.display().to_string(),
+            overrides: overrides.map(|p| p.display().to_string()),
+            fitted: from.is_some(),
+            fitted_from: from,
+        }
+    }
 }
 
 /// The `sweep --json` summary: exactly the keys `front`, `back`, `left`, `right` (each

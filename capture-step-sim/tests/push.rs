@@ -162,6 +162,7 @@ fn a_sweep_is_the_same_on_one_and_two_threads_and_its_json_has_exactly_the_keys(
         config: "config.toml".into(),
         overrides: None,
         fitted: false,
+        fitted_from: None,
     };
     let a = serde_json::to_string(&sweep_summary("r", &one, &provenance)).expect("json");
     let b = serde_json::to_string(&sweep_summary("r", &two, &provenance)).expect("json");
@@ -262,4 +263,35 @@ fn bad_push_settings_are_errors_naming_the_field() {
         .expect_err("an error")
         .to_string();
     assert!(e.contains("--phases"), "{e}");
+}
+
+#[test]
+fn the_parameters_provenance_is_read_from_the_files_first_lines() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let config = dir.path().join("config.toml");
+    let fitted = dir.path().join("fitted.toml");
+    let by_hand = dir.path().join("by-hand.toml");
+    std::fs::write(&config, "[footstep]\npendulum_constant = 5.0\n").expect("write");
+    std::fs::write(
+        &fitted,
+        format!(
+            "{}logs/a.csv, logs/b.csv.\n# C = …\n[footstep]\npendulum_constant = 7.0\n",
+            capture_step_fit::FITTED_HEADER
+        ),
+    )
+    .expect("write");
+    std::fs::write(&by_hand, "# Fitted values, edited by hand\n[footstep]\n").expect("write");
+    let p = Provenance::of(&config, None);
+    assert!(!p.fitted && p.fitted_from.is_none() && p.overrides.is_none());
+    let p = Provenance::of(&config, Some(&fitted));
+    assert!(p.fitted);
+    assert_eq!(p.fitted_from.as_deref(), Some("logs/a.csv, logs/b.csv"));
+    assert_eq!(
+        p.overrides.as_deref(),
+        Some(fitted.display().to_string().as_str())
+    );
+    // A hand-written file is not fitted, whatever its comment says; a fitted robot
+    // configuration without overrides is.
+    assert!(!Provenance::of(&config, Some(&by_hand)).fitted);
+    assert!(Provenance::of(&fitted, None).fitted);
 }

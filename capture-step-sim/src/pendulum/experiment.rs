@@ -504,33 +504,44 @@ impl Experiment {
         Ok(out)
     }
 
-    /// Per phase, the largest push after which the state is still ∞-step capturable by a
-    /// controller sampled at the control period that sees the state the sensor's delay
-    /// late (bisection to 1e-4 m/s): the *delay-aware bound*.
+    /// The number of ticks, counted from the one a push happens in, whose commands are
+    /// computed without it: the push is in the state measured one tick later, and the
+    /// sensor delays that by `latency_ticks`.
+    pub fn blind_ticks(&self) -> usize {
+        self.sensor.latency_ticks + 1
+    }
+
+    /// Per phase, the largest push after which the state is still ∞-step capturable when
+    /// the controller sees the state the sensor's delay late (bisection to 1e-4 m/s): the
+    /// *delay-aware bound*.
     ///
     /// A push during tick n is in the state measured at tick n + 1 and reaches the
-    /// controller k = `latency_ticks` ticks later, so the commands of ticks n … n + k are
-    /// computed without it: any such controller does what it would have done unpushed —
-    /// the same ZMP offsets, the same step times, the same footsteps relative to the CoM
-    /// (the world's convention: the swing foot is placed relative to the body, so a step
-    /// in that window already moves with the push). Those commands, taken from the
-    /// unpushed walk, are replayed on a pushed copy of the world through the world's own
-    /// integrator. From tick n + k + 1 on the controller may act freely: the state must
-    /// lie in the ∞-step capture region of its support then, first step no earlier than
-    /// the minimum step duration after its last exchange (Koolen et al.'s regions,
-    /// [`CaptureRegions`]).
+    /// controller k = `latency_ticks` ticks later ([`Sensor::observe`]), so the commands
+    /// of ticks n … n + k are computed from the measurements of the unpushed walk: the
+    /// same ZMP offsets, step times and footsteps relative to the CoM (the world's
+    /// convention: the swing foot is placed relative to the body, so a step in that window
+    /// already moves with the push). Only what is physics reacts at once: with
+    /// [`ZmpRealisation::Ankle`] the stiff ankle, which sees the true state. So the
+    /// capture-step walker is simulated through those k + 1 ticks on the pushed world,
+    /// and from tick n + k + 1 on — the first informed command — it may act freely: the
+    /// state must lie in the ∞-step capture region of its support then, first step no
+    /// earlier than the minimum step duration after its last exchange (Koolen et al.'s
+    /// regions, [`CaptureRegions`]).
     ///
-    /// The unpushed walk is the capture-step walker's own undisturbed gait (on its
-    /// nominal orbit, `tests/nominal_invariant.rs`); nothing else of the controller
-    /// enters. It is an upper bound for every sampled controller with that delay: it
-    /// ignores the sensor's noise and treats each axis on its own. Unlike
-    /// [`capturable_push_per_phase`](Self::capturable_push_per_phase) (which acts at the
-    /// push's instant) it charges the rest of the push's tick even without delay.
+    /// It bounds, phase by phase, every controller with this sensor delay whose
+    /// undisturbed walk is the capture-step walker's (the same world trajectory, hence the
+    /// same commands until the push is seen) — in particular the walker itself: its
+    /// world *is* this one until then. A controller walking another gait (for example one
+    /// biased toward a known push direction) is bounded only by
+    /// [`capturable_push_per_phase`](Self::capturable_push_per_phase). It is conditional
+    /// on the unpushed walk's sensor noise, ignores noise after the first informed tick,
+    /// and treats each axis on its own. It is ≤ the instant bound; without delay it
+    /// still charges the rest of the push's tick.
     pub fn delay_aware_push_per_phase(
         &self,
         direction: Direction,
     ) -> Result<Vec<f64>, ConfigError> {
-        let blind_ticks = self.sensor.latency_ticks + 1;
+        let blind_ticks = self.blind_ticks();
         let snapshots = self.snapshots(WalkerKind::CaptureStep)?;
         let regions = CaptureRegions::new(&self.limits);
         let u = direction.unit();
@@ -539,27 +550,16 @@ impl Experiment {
             let dt = snapshots[0].dt;
             let index = ((phase / dt).floor() as usize).min(snapshots.len() - 1);
             let offset = (phase - index as f64 * dt).clamp(0.0, dt);
-            // The unpushed walk's commands over the blind ticks.
-            let mut unpushed = snapshots[index].clone();
-            let commands: Vec<_> = (0..blind_ticks)
-                .map(|_| {
-                    let m = unpushed.measurement();
-                    let truth = unpushed.world.com_in_support_frame();
-                    let command = unpushed.walker.tick(&m, &truth);
-                    unpushed.world.advance(&command, dt, None);
-                    command
-                })
-                .collect();
-            let start = snapshots[index].world;
             let ok = |magnitude: f64| {
-                let mut world = start;
+                let mut sim = snapshots[index].clone();
                 let push = Push {
                     offset,
                     delta_velocity: [u[0] * magnitude, u[1] * magnitude],
                 };
-                for (tick, command) in commands.iter().enumerate() {
-                    world.advance(command, dt, (tick == 0).then_some(push));
+                for tick in 0..blind_ticks {
+                    sim.tick((tick == 0).then_some(push));
                 }
+                let world = &sim.world;
                 let finite = world
                     .com_position
                     .iter()
@@ -818,8 +818,8 @@ pub struct DirectionResult {
     pub capture_step: f64,
     /// The capturability bound.
     pub capturability_limit: f64,
-    /// The delay-aware bound ([`Experiment::delay_aware_limit`]); equal to the
-    /// capturability bound without delay.
+    /// The delay-aware bound ([`Experiment::delay_aware_limit`]); ≤ the capturability
+    /// bound (without delay it charges the rest of the push's tick).
     pub delay_aware_limit: f64,
     /// The per-phase ratios capture_step / bound, if computed
     /// ([`Experiment::per_phase`]).
