@@ -61,6 +61,17 @@ pub struct FitArgs {
     /// walking; the CoM's ω is reported as `omega_from_exchange`).
     #[arg(long)]
     pub omega_from_footstep: bool,
+    /// Take σ from the realised footstep (half the foot-to-foot step per unit A_x)
+    /// instead of from the CoM at the exchange, so that footstep control's sagittal
+    /// footstep model is the gait's own (needs `foot_x`, `foot_y` and forward or
+    /// backward walking; the CoM's σ is reported as `sigma_from_exchange`).
+    #[arg(long)]
+    pub sigma_from_footstep: bool,
+    /// Take C from the gait's in-place step time T (C = 2·acosh(δ/α)/T) instead of from
+    /// the CoM trajectory, so that the fitted orbit takes as long as the gait's steps
+    /// (needs in-place steps; the trajectory's C is reported as `c_from_trajectory`).
+    #[arg(long)]
+    pub c_from_step_time: bool,
 }
 
 /// Runs the fit as the command line asks: reads the logs, fits, writes the outputs and
@@ -75,6 +86,8 @@ pub fn run(args: &FitArgs) -> Result<bool, crate::FitError> {
         residual_samples: args.residual_samples,
         per_axis_pendulum: args.per_axis_pendulum,
         omega_from_footstep: args.omega_from_footstep,
+        sigma_from_footstep: args.sigma_from_footstep,
+        c_from_step_time: args.c_from_step_time,
         ..FitOptions::default()
     };
     let base = match &args.base {
@@ -134,6 +147,18 @@ pub fn run(args: &FitArgs) -> Result<bool, crate::FitError> {
         );
     }
     e("sigma", &report.sigma, "m");
+    if let Some(from_exchange) = &report.sigma_from_exchange {
+        println!(
+            "  (sigma from the realised footstep; the CoM at the exchange gives {:.5} ± {:.5} m)",
+            from_exchange.value, from_exchange.std
+        );
+    }
+    if let (Some(t), Some(from_trajectory)) = (&report.step_time, &report.c_from_trajectory) {
+        println!(
+            "  (C from the in-place step time {:.4} ± {:.4} s over {} steps; the CoM trajectory gives {:.5} ± {:.5} 1/s)",
+            t.duration.value, t.duration.std, t.steps, from_trajectory.value, from_trajectory.std
+        );
+    }
     e("b_x", &report.com_offset.x, "m");
     e("b_y", &report.com_offset.y, "m");
     println!(
@@ -205,6 +230,10 @@ pub fn run(args: &FitArgs) -> Result<bool, crate::FitError> {
                 "the CoM's exchange distance does not widen with sideways walking in these \
                  logs (omega <= delta); --omega-from-footstep takes omega from the footstep \
                  the gait realises instead"
+            } else if err.parameter == "footstep.sagittal_exchange" && !args.sigma_from_footstep {
+                "the CoM at the exchange does not lie ahead of the support foot when these \
+                 logs walk forward (sigma <= 0); --sigma-from-footstep takes sigma from the \
+                 footstep the gait realises instead"
             } else {
                 "adjust that parameter of the base configuration"
             };

@@ -78,6 +78,7 @@ pub use predict::{PredictionError, prediction_error};
 pub use realisation::{Realisation, scale_swing_gains};
 pub use reference::Estimate;
 
+use segment::Step;
 use std::path::Path;
 
 /// Options of the fit. [`Default`] is what the command-line tool uses.
@@ -118,6 +119,27 @@ pub struct FitOptions {
     /// validates. Needs the optional `foot_x`, `foot_y` columns and sideways walking.
     /// The report keeps the CoM's value as `omega_from_exchange`. Default false.
     pub omega_from_footstep: bool,
+    /// Take σ from the footstep the gait realises instead of from the CoM at the
+    /// exchange: σ = k_x/2, k_x the realised foot-to-foot step per unit A_x
+    /// ([`realisation`]). Footstep control turns a sagittal footstep into A_x through σ
+    /// (Eq. 32; the open loop is assumed to step 2σ per unit), so this makes that
+    /// assumption the gait's own — the sagittal counterpart of `omega_from_footstep`.
+    /// For a gait whose CoM at the exchange lies *behind* the support foot when it walks
+    /// forward (σ from the CoM < 0, which does not validate) it is the only σ that does.
+    /// Needs `foot_x`, `foot_y` and forward or backward walking. The report keeps the
+    /// CoM's value as `sigma_from_exchange`. Default false.
+    pub sigma_from_footstep: bool,
+    /// Take C from the gait's step time instead of from the CoM trajectory's curvature:
+    /// C = 2·acosh(δ/α)/T, T the (10 %-trimmed) mean duration of the logs' settled
+    /// in-place steps — the C with which the fitted lateral orbit (apex α, exchange δ)
+    /// takes as long as the gait's steps do. Footstep control times every step with it
+    /// (Eqs. 16, 28; the open loop steps at the nominal 2·acosh(δ/α)/C), so a C whose
+    /// orbit is slower or
+    /// faster than the gait retimes the gait it was fitted on. With
+    /// [`per_axis_pendulum`](Self::per_axis_pendulum) it replaces the lateral C_y. The
+    /// report keeps the trajectory's C as `c_from_trajectory`; the prediction error is
+    /// the written C's. Needs in-place steps. Default false.
+    pub c_from_step_time: bool,
 }
 
 impl Default for FitOptions {
@@ -132,8 +154,20 @@ impl Default for FitOptions {
             residual_samples: false,
             per_axis_pendulum: false,
             omega_from_footstep: false,
+            sigma_from_footstep: false,
+            c_from_step_time: false,
         }
     }
+}
+
+/// The gait's in-place step duration ([`FitOptions::c_from_step_time`]).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct StepTime {
+    /// The 10 %-trimmed mean duration between consecutive support exchanges, s, and its
+    /// standard error.
+    pub duration: Estimate,
+    /// The steps it is the mean of (after trimming).
+    pub steps: usize,
 }
 
 /// The fitted CoM offset b: the logged CoM minus the pendulum's CoM, support frame, m.
@@ -278,8 +312,21 @@ pub struct FitReport {
     /// (what `omega` is without the option); absent otherwise.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub omega_from_exchange: Option<Estimate>,
-    /// σ, sagittal support-exchange displacement at V̌_x = 1, m.
+    /// σ, sagittal support-exchange displacement at V̌_x = 1, m: from the CoM at the
+    /// exchange, or with [`FitOptions::sigma_from_footstep`] from the realised footstep.
     pub sigma: Estimate,
+    /// With [`FitOptions::sigma_from_footstep`]: the σ the CoM at the exchange gives;
+    /// absent otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sigma_from_exchange: Option<Estimate>,
+    /// With [`FitOptions::c_from_step_time`]: the C (the lateral C_y if per axis) the CoM
+    /// trajectory gives, 1/s; absent otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub c_from_trajectory: Option<Estimate>,
+    /// With [`FitOptions::c_from_step_time`]: the in-place step duration C is taken from,
+    /// s, and the steps it is the mean of; absent otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub step_time: Option<StepTime>,
     /// The CoM offset b (logged CoM − pendulum CoM), m.
     pub com_offset: ComOffset,
     /// Units of the above.
@@ -473,15 +520,32 @@ pub fn fit_logs(logs: &[Log], options: &FitOptions) -> Result<FitReport, FitErro
     let mut realised_footstep =
         realisation::fit(&steps, logs, [sigma.value, delta.value, omega.value])?;
     let omega_from_exchange = omega;
+    let sigma_from_exchange = sigma;
     let omega = if options.omega_from_footstep {
-        let omega = omega_from_realised_footstep(realised_footstep.as_ref(), &delta)?;
-        // The controller's assumptions, reported next to the realised footstep, with the
-        // ω that is written.
-        realised_footstep =
-            realisation::fit(&steps, logs, [sigma.value, delta.value, omega.value])?;
-        omega
+        omega_from_realised_footstep(realised_footstep.as_ref(), &delta)?
     } else {
         omega
+    };
+    let sigma = if options.sigma_from_footstep {
+        sigma_from_realised_footstep(realised_footstep.as_ref())?
+    } else {
+        sigma
+    };
+    if options.omega_from_footstep || options.sigma_from_footstep {
+        // The controller's assumptions, reported next to the realised footstep, with the
+        // ω and σ that are written.
+        realised_footstep =
+            realisation::fit(&steps, logs, [sigma.value, delta.value, omega.value])?;
+    }
+    let step_time = if options.c_from_step_time {
+        Some(in_place_step_time(&steps, logs)?)
+    } else {
+        None
+    };
+    let c_from_trajectory = report_c;
+    let report_c = match &step_time {
+        Some(t) => c_from_step_time(&alpha, &delta, &t.duration)?,
+        None => report_c,
     };
     let step_reports: Vec<StepReport> = steps
         .iter()
@@ -518,7 +582,8 @@ pub fn fit_logs(logs: &[Log], options: &FitOptions) -> Result<FitReport, FitErro
                     s.support as f64 * e.state[2]
                         - (delta.value + u * (omega_from_exchange.value - delta.value))
                 }),
-                sagittal_exchange_residual: end.map(|e| e.state[0] - s.command[0] * sigma.value),
+                sagittal_exchange_residual: end
+                    .map(|e| e.state[0] - s.command[0] * sigma_from_exchange.value),
             }
         })
         .collect();
@@ -545,6 +610,9 @@ pub fn fit_logs(logs: &[Log], options: &FitOptions) -> Result<FitReport, FitErro
         omega,
         omega_from_exchange: options.omega_from_footstep.then_some(omega_from_exchange),
         sigma,
+        sigma_from_exchange: options.sigma_from_footstep.then_some(sigma_from_exchange),
+        c_from_trajectory: options.c_from_step_time.then_some(c_from_trajectory),
+        step_time,
         com_offset: ComOffset {
             x: offset(0),
             y: offset(1),
@@ -598,6 +666,93 @@ pub fn fit_logs(logs: &[Log], options: &FitOptions) -> Result<FitReport, FitErro
         [fit.params.b(0), fit.params.b(1)],
     );
     Ok(report)
+}
+
+/// σ from the realised footstep ([`FitOptions::sigma_from_footstep`]): k_x/2, with k_x
+/// the realised foot-to-foot step per unit A_x.
+fn sigma_from_realised_footstep(realised: Option<&Realisation>) -> Result<Estimate, FitError> {
+    let k = realised
+        .and_then(|r| r.sagittal.as_ref())
+        .map(|s| s.per_unit)
+        .ok_or_else(|| FitError::NotIdentifiable {
+            parameter: "sigma",
+            reason: "sigma from the realised footstep needs the optional foot_x, foot_y \
+                     columns and steps walking forward or backward (cmd_x ≠ 0)"
+                .into(),
+        })?;
+    Ok(Estimate {
+        value: 0.5 * k.value,
+        std: 0.5 * k.std,
+    })
+}
+
+/// The 10 %-trimmed mean duration between consecutive support exchanges over the settled
+/// steps of V̌ = 0 whose next step follows in the same log
+/// ([`FitOptions::c_from_step_time`]).
+fn in_place_step_time(steps: &[Step], logs: &[Log]) -> Result<StepTime, FitError> {
+    let mut durations: Vec<f64> = steps
+        .iter()
+        .filter(|s| s.settled && s.command_constant && s.command == [0.0; 3])
+        .filter_map(|s| {
+            let next = &steps[s.next?];
+            let samples = &logs[s.log].samples;
+            Some(samples[next.run_rows.start].time - samples[s.run_rows.start].time)
+        })
+        .filter(|d| d.is_finite() && *d > 0.0)
+        .collect();
+    if durations.len() < 3 {
+        return Err(FitError::NotIdentifiable {
+            parameter: "C",
+            reason: format!(
+                "C from the step time needs at least 3 settled in-place steps (cmd = 0), \
+                 found {}",
+                durations.len()
+            ),
+        });
+    }
+    durations.sort_by(f64::total_cmp);
+    // The 10 %-trimmed mean: robust to an odd step, and it averages the control
+    // period's quantisation of each duration, which a median would keep.
+    let trim = durations.len() / 10;
+    let kept = &durations[trim..durations.len() - trim];
+    let n = kept.len();
+    let mean = kept.iter().sum::<f64>() / n as f64;
+    let var = kept.iter().map(|d| (d - mean) * (d - mean)).sum::<f64>() / (n - 1) as f64;
+    Ok(StepTime {
+        duration: Estimate {
+            value: mean,
+            std: libm::sqrt(var / n as f64),
+        },
+        steps: n,
+    })
+}
+
+/// C = 2·acosh(δ/α)/T ([`FitOptions::c_from_step_time`]), its uncertainty from α's, δ's
+/// and T's (taken as independent).
+fn c_from_step_time(
+    alpha: &Estimate,
+    delta: &Estimate,
+    t: &Estimate,
+) -> Result<Estimate, FitError> {
+    let r = delta.value / alpha.value;
+    if !(r > 1.0 && t.value > 0.0 && r.is_finite()) {
+        return Err(FitError::NotIdentifiable {
+            parameter: "C",
+            reason: format!(
+                "C from the step time needs delta > alpha > 0 (fitted alpha {:.5} m, delta \
+                 {:.5} m)",
+                alpha.value, delta.value
+            ),
+        });
+    }
+    let c = 2.0 * libm::acosh(r) / t.value;
+    let rel_r2 = (delta.std / delta.value).powi(2) + (alpha.std / alpha.value).powi(2);
+    let dc_dr = 2.0 / (t.value * libm::sqrt(r * r - 1.0));
+    let var = dc_dr * dc_dr * r * r * rel_r2 + (c * t.std / t.value).powi(2);
+    Ok(Estimate {
+        value: c,
+        std: libm::sqrt(var),
+    })
 }
 
 /// ω from the realised footstep ([`FitOptions::omega_from_footstep`]): δ + k_lead/2,
