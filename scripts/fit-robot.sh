@@ -9,18 +9,34 @@
 #   lateral.toml              the per-axis fit's lateral values (C_y for both axes, α,
 #                             δ, ω) with the one-C fit's σ (its sagittal C_x is not
 #                             determined by these gaits: README, "Fitted parameters")
+#   gait.toml, gait.json      the one-C fit with C from the gait's step time and ω, σ
+#                             from its realised footstep (`--c-from-step-time
+#                             --omega-from-footstep --sigma-from-footstep`)
 #   plots/                    Fig. 5-style plots of the one-C fit
 #   survey-<variant>.json/.md the closed-loop survey of each variant and of the
 #                             robot's own config.toml ("shipped")
 # Environment: ROBOT (folder, default the kid-size robot; its config.toml is the fit's
-# base), LOG_DURATION (s, default 30), SEEDS (survey, default 3..6), SURVEY_DURATION (s,
-# default 60), COMMANDS (survey, default |V̌| = 0.2 in every direction).
+# base), OVERRIDES (a partial config on top of it for the logs, the fit's base and the
+# "shipped" survey, e.g. a tuned gait; the output folder is then
+# out/fit/<robot>-<overrides' name>), LOGS (the open-loop logs, "VX,VY,VYAW:name ...",
+# default in place, 0.2 forward, 0.2 left and right), LOG_DURATION (s, default 30),
+# SEEDS (survey, default 3..6), SURVEY_DURATION (s, default 60), COMMANDS (survey,
+# default |V̌| = 0.2 in every direction).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 
 ROBOT="${ROBOT:-capture-step-sim/robots/kid-size}"
 NAME="$(basename "$ROBOT")"
+OVERRIDES="${OVERRIDES:-}"
+LOGS="${LOGS:-0,0,0:in-place 0.2,0,0:forward 0,0.2,0:left 0,-0.2,0:right}"
+overrides=()
+base_overrides=()
+if [ -n "$OVERRIDES" ]; then
+  NAME="$NAME-$(basename "$OVERRIDES" .toml)"
+  overrides=(--overrides "$OVERRIDES")
+  base_overrides=(--base-overrides "$OVERRIDES")
+fi
 LOG_DURATION="${LOG_DURATION:-30}"
 SEEDS="${SEEDS:-3..6}"
 SURVEY_DURATION="${SURVEY_DURATION:-60}"
@@ -31,52 +47,63 @@ cargo build --release -q -p capture-step-sim
 sim=target/release/capture-step-sim
 
 echo "== open-loop logs: $NAME, $LOG_DURATION s each" >&2
-for spec in "0,0,0 in-place" "0.2,0,0 forward" "0,0.2,0 left" "0,-0.2,0 right"; do
-  set -- $spec
-  "$sim" walk --robot "$ROBOT" --command "$1" --duration "$LOG_DURATION" --seed 3 \
-    --open-loop --csv "$OUT/logs/$2.csv" --json "$OUT/logs/$2.json" >/dev/null &
+for spec in $LOGS; do
+  "$sim" walk --robot "$ROBOT" "${overrides[@]}" --command "${spec%%:*}" \
+    --duration "$LOG_DURATION" --seed 3 --open-loop --csv "$OUT/logs/${spec#*:}.csv" \
+    --json "$OUT/logs/${spec#*:}.json" >/dev/null &
 done
 wait
 
 echo "== fit (one C, the paper's)" >&2
-"$sim" fit "$OUT"/logs/*.csv --base "$ROBOT/config.toml" --velocity-delay 0.02 \
-  --omega-from-footstep --out "$OUT/one-c.toml" --json "$OUT/one-c.json" \
-  --plot "$OUT/plots" | tee "$OUT/one-c.txt"
+# May not validate (σ ≤ 0 where the CoM lags the feet): written anyway.
+"$sim" fit "$OUT"/logs/*.csv --base "$ROBOT/config.toml" "${base_overrides[@]}" \
+  --velocity-delay 0.02 --omega-from-footstep --out "$OUT/one-c.toml" \
+  --json "$OUT/one-c.json" --plot "$OUT/plots" | tee "$OUT/one-c.txt" || true
 echo "== fit (one C per axis)" >&2
 # May not validate (a sagittal C_x outside the controller's range): written anyway.
-"$sim" fit "$OUT"/logs/*.csv --base "$ROBOT/config.toml" --velocity-delay 0.02 \
-  --omega-from-footstep --per-axis-pendulum --out "$OUT/per-axis.toml" \
-  --json "$OUT/per-axis.json" | tee "$OUT/per-axis.txt" || true
+"$sim" fit "$OUT"/logs/*.csv --base "$ROBOT/config.toml" "${base_overrides[@]}" \
+  --velocity-delay 0.02 --omega-from-footstep --per-axis-pendulum \
+  --out "$OUT/per-axis.toml" --json "$OUT/per-axis.json" | tee "$OUT/per-axis.txt" || true
+echo "== fit (one C from the step time, ω and σ from the realised footstep)" >&2
+"$sim" fit "$OUT"/logs/*.csv --base "$ROBOT/config.toml" "${base_overrides[@]}" \
+  --velocity-delay 0.02 --c-from-step-time --omega-from-footstep --sigma-from-footstep \
+  --out "$OUT/gait.toml" --json "$OUT/gait.json" | tee "$OUT/gait.txt" || true
 
-# The lateral variant: the per-axis fit's lateral parameters for both axes, the one-C
-# fit's σ and CoM offset (a partial config on top of the robot's).
+# The lateral variant: the per-axis fit's lateral parameters for both axes, with the
+# one-C fit's σ, CoM offset and everything else (its whole configuration, which holds
+# the base and OVERRIDES, with those five values replaced).
 python3 - "$OUT" <<'EOF'
-import json, sys
+import json, re, sys
 out = sys.argv[1]
 per_axis = json.load(open(f"{out}/per-axis.json"))
-one_c = json.load(open(f"{out}/one-c.json"))
-v = lambda d, k: d[k]["value"]
+v = lambda k: per_axis[k]["value"]
+text = open(f"{out}/one-c.toml").read()
+for key, value in [("pendulum_constant", v("C")), ("sagittal_pendulum_constant", 0.0),
+                   ("lateral_apex_distance", v("alpha")), ("min_lateral_exchange", v("delta")),
+                   ("max_lateral_exchange", v("omega"))]:
+    text, n = re.subn(rf"^{key} = .*$", f"{key} = {value}", text, count=1, flags=re.M)
+    assert n == 1, key
 with open(f"{out}/lateral.toml", "w") as f:
-    f.write("# The per-axis fit's lateral C_y (both axes), alpha, delta, omega; the one-C\n")
-    f.write("# fit's sigma (scripts/fit-robot.sh).\n[footstep]\n")
-    f.write(f"pendulum_constant = {v(per_axis, 'C')}\n")
-    f.write("sagittal_pendulum_constant = 0.0\n")
-    f.write(f"lateral_apex_distance = {v(per_axis, 'alpha')}\n")
-    f.write(f"min_lateral_exchange = {v(per_axis, 'delta')}\n")
-    f.write(f"max_lateral_exchange = {v(per_axis, 'omega')}\n")
-    f.write(f"sagittal_exchange = {v(one_c, 'sigma')}\n")
+    f.write("# The per-axis fit's lateral C_y (both axes), alpha, delta, omega on the one-C\n")
+    f.write("# fit's configuration (scripts/fit-robot.sh); its header follows.\n")
+    f.write(text)
 EOF
 
 survey() {
   local variant="$1"
   shift
   echo "== closed-loop survey: $variant (seeds $SEEDS, $SURVEY_DURATION s)" >&2
-  "$sim" survey --robot "$ROBOT" --commands "$COMMANDS" --seeds "$SEEDS" \
+  # A fitted configuration that does not validate does not load: said, and skipped.
+  if "$sim" survey --robot "$ROBOT" --commands "$COMMANDS" --seeds "$SEEDS" \
     --duration "$SURVEY_DURATION" --quiet --json "$OUT/survey-$variant.json" "$@" \
-    >"$OUT/survey-$variant.md"
-  cat "$OUT/survey-$variant.md"
+    >"$OUT/survey-$variant.md"; then
+    cat "$OUT/survey-$variant.md"
+  else
+    echo "(no survey: the $variant configuration does not load)" | tee "$OUT/survey-$variant.md"
+  fi
 }
-survey shipped
+survey shipped "${overrides[@]}"
 survey one-c --overrides "$OUT/one-c.toml"
 survey lateral --overrides "$OUT/lateral.toml"
+survey gait --overrides "$OUT/gait.toml"
 echo "wrote $OUT" >&2

@@ -1,7 +1,7 @@
 //! The command line of the fit (`capture-step-fit …` and `capture-step-sim fit …`): one
 //! argument set, one function, so both binaries behave alike.
 
-use crate::{FitOptions, OutputOptions, fit_logs, read_config_toml, read_log, write_outputs};
+use crate::{FitOptions, OutputOptions, fit_logs, read_config_layers, read_log, write_outputs};
 use std::path::PathBuf;
 
 /// Fit the capture-step pendulum (C, α, δ, ω, σ and the CoM offset) to CSV logs of a
@@ -22,6 +22,10 @@ pub struct FitArgs {
     /// its other parameters are kept. Default: the reference robot's defaults.
     #[arg(long)]
     pub base: Option<PathBuf>,
+    /// A partial configuration applied on top of `--base` (for example the tuned gait
+    /// the logs were recorded with: `walk --overrides FILE`).
+    #[arg(long, value_name = "FILE")]
+    pub base_overrides: Option<PathBuf>,
     /// Do not change `estimation.com_offset_x/y` by the fitted CoM offset.
     #[arg(long)]
     pub keep_com_offset: bool,
@@ -90,9 +94,16 @@ pub fn run(args: &FitArgs) -> Result<bool, crate::FitError> {
         c_from_step_time: args.c_from_step_time,
         ..FitOptions::default()
     };
-    let base = match &args.base {
-        Some(path) => read_config_toml(path)?,
-        None => capture_step_core::Config::default(),
+    let layers: Vec<&std::path::Path> = args
+        .base
+        .iter()
+        .chain(&args.base_overrides)
+        .map(PathBuf::as_path)
+        .collect();
+    let base = if layers.is_empty() {
+        capture_step_core::Config::default()
+    } else {
+        read_config_layers(&layers)?
     };
     let logs = args
         .logs

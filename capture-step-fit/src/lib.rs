@@ -133,9 +133,9 @@ pub struct FitOptions {
     /// C = 2·acosh(δ/α)/T, T the (10 %-trimmed) mean duration of the logs' settled
     /// in-place steps — the C with which the fitted lateral orbit (apex α, exchange δ)
     /// takes as long as the gait's steps do. Footstep control times every step with it
-    /// (Eqs. 16, 28; the open loop steps at the nominal 2·acosh(δ/α)/C), so a C whose
-    /// orbit is slower or
-    /// faster than the gait retimes the gait it was fitted on. With
+    /// (Eqs. 16, 28; the open loop steps at the nominal 2·acosh(δ/α)/C, rounded up to
+    /// whole control periods), so a C whose orbit is slower or faster than the gait
+    /// retimes the gait it was fitted on. With
     /// [`per_axis_pendulum`](Self::per_axis_pendulum) it replaces the lateral C_y. The
     /// report keeps the trajectory's C as `c_from_trajectory`; the prediction error is
     /// the written C's. Needs in-place steps. Default false.
@@ -822,18 +822,32 @@ pub fn config_toml(config: &capture_step_core::Config) -> Result<String, FitErro
 /// is merged onto the defaults; a key the configuration does not have is an error
 /// naming it.
 pub fn read_config_toml(path: &Path) -> Result<capture_step_core::Config, FitError> {
-    let text = std::fs::read_to_string(path).map_err(|source| FitError::Io {
-        file: path.display().to_string(),
-        source,
-    })?;
-    let bad = |e: String| FitError::Output(format!("{}: {e}", path.display()));
-    let user: toml::Table = text.parse().map_err(|e| bad(format!("{e}")))?;
+    read_config_layers(&[path])
+}
+
+/// [`read_config_toml`] for several partial files applied in order on top of the
+/// defaults (a robot's `config.toml`, then overrides such as a tuned gait); an error
+/// names the file.
+pub fn read_config_layers(paths: &[&Path]) -> Result<capture_step_core::Config, FitError> {
     let mut merged = toml::Table::try_from(capture_step_core::Config::default())
-        .map_err(|e| bad(e.to_string()))?;
-    merge_partial_config(&mut merged, user, "").map_err(|e| bad(e.to_string()))?;
+        .map_err(|e| FitError::Output(e.to_string()))?;
+    for path in paths {
+        let text = std::fs::read_to_string(path).map_err(|source| FitError::Io {
+            file: path.display().to_string(),
+            source,
+        })?;
+        let bad = |e: String| FitError::Output(format!("{}: {e}", path.display()));
+        let user: toml::Table = text.parse().map_err(|e| bad(format!("{e}")))?;
+        merge_partial_config(&mut merged, user, "").map_err(|e| bad(e.to_string()))?;
+    }
+    let name = paths
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect::<Vec<_>>()
+        .join(" + ");
     toml::Value::Table(merged)
         .try_into()
-        .map_err(|e: toml::de::Error| bad(e.to_string()))
+        .map_err(|e: toml::de::Error| FitError::Output(format!("{name}: {e}")))
 }
 
 /// Why [`merge_partial_config`] refused a key.

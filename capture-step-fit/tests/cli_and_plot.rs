@@ -89,3 +89,34 @@ fn the_binary_reports_a_bad_file_with_its_line_and_column() {
         "{err}"
     );
 }
+
+#[test]
+fn configuration_layers_merge_in_order_and_an_error_names_the_file() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let robot = dir.path().join("config.toml");
+    let gait = dir.path().join("gait.toml");
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(
+        &robot,
+        "[footstep]\npendulum_constant = 5.0\nlatency = 0.03\n[motion]\nswing_lift_height = 0.04\n",
+    )
+    .expect("write");
+    std::fs::write(&gait, "[motion]\nswing_lift_height = 0.02\n").expect("write");
+    std::fs::write(&bad, "[motion]\nno_such_gain = 1.0\n").expect("write");
+    let c = capture_step_fit::read_config_layers(&[&robot, &gait]).expect("merges");
+    assert_eq!(c.footstep.pendulum_constant, 5.0);
+    assert_eq!(c.footstep.latency, 0.03);
+    assert_eq!(c.motion.swing_lift_height, 0.02, "the later layer wins");
+    let d = capture_step_core::Config::default();
+    assert_eq!(
+        c.footstep.zmp_bounds, d.footstep.zmp_bounds,
+        "untouched: the defaults"
+    );
+    let err = capture_step_fit::read_config_layers(&[&robot, &bad])
+        .expect_err("unknown key")
+        .to_string();
+    assert!(
+        err.contains("bad.toml") && err.contains("no_such_gain"),
+        "{err}"
+    );
+}
