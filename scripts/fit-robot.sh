@@ -43,16 +43,23 @@ SURVEY_DURATION="${SURVEY_DURATION:-60}"
 COMMANDS="${COMMANDS:-0,0,0;0.2,0,0;-0.2,0,0;0,0.2,0;0,-0.2,0;0,0,0.2;0,0,-0.2}"
 OUT="out/fit/$NAME"
 mkdir -p "$OUT/logs"
+# Nothing from an earlier run with other LOGS or options is fitted or walked again.
+rm -f "$OUT"/logs/*.csv "$OUT"/logs/*.json "$OUT"/{one-c,per-axis,gait,lateral}.{toml,json,txt} \
+  "$OUT"/survey-*.md "$OUT"/survey-*.json
 cargo build --release -q -p capture-step-sim
 sim=target/release/capture-step-sim
 
 echo "== open-loop logs: $NAME, $LOG_DURATION s each" >&2
+pids=()
 for spec in $LOGS; do
   "$sim" walk --robot "$ROBOT" "${overrides[@]}" --command "${spec%%:*}" \
     --duration "$LOG_DURATION" --seed 3 --open-loop --csv "$OUT/logs/${spec#*:}.csv" \
     --json "$OUT/logs/${spec#*:}.json" >/dev/null &
+  pids+=($!)
 done
-wait
+for pid in "${pids[@]}"; do
+  wait "$pid"
+done
 
 echo "== fit (one C, the paper's)" >&2
 # May not validate (σ ≤ 0 where the CoM lags the feet): written anyway.
@@ -83,23 +90,31 @@ for key, value in [("pendulum_constant", v("C")), ("sagittal_pendulum_constant",
                    ("max_lateral_exchange", v("omega"))]:
     text, n = re.subn(rf"^{key} = .*$", f"{key} = {value}", text, count=1, flags=re.M)
     assert n == 1, key
+# The fit's first line (which logs) stays first; its "# C = …" lines, which would now be
+# wrong, are replaced by what this file is.
+lines = text.splitlines(keepends=True)
+body = [l for l in lines[1:] if not l.startswith("# ")]
 with open(f"{out}/lateral.toml", "w") as f:
-    f.write("# The per-axis fit's lateral C_y (both axes), alpha, delta, omega on the one-C\n")
-    f.write("# fit's configuration (scripts/fit-robot.sh); its header follows.\n")
-    f.write(text)
+    f.write(lines[0])
+    f.write("# scripts/fit-robot.sh: the per-axis fit's lateral C_y (both axes), alpha, delta,\n")
+    f.write(f"# omega = {v('C'):.5f}, {v('alpha'):.5f}, {v('delta'):.5f}, {v('omega'):.5f} on the\n")
+    f.write("# one-C fit's configuration (its sigma and CoM offset).\n")
+    f.writelines(body)
 EOF
 
 survey() {
   local variant="$1"
   shift
   echo "== closed-loop survey: $variant (seeds $SEEDS, $SURVEY_DURATION s)" >&2
-  # A fitted configuration that does not validate does not load: said, and skipped.
+  # A survey that fails (a fitted configuration that does not validate does not load)
+  # is said, and the script goes on.
   if "$sim" survey --robot "$ROBOT" --commands "$COMMANDS" --seeds "$SEEDS" \
     --duration "$SURVEY_DURATION" --quiet --json "$OUT/survey-$variant.json" "$@" \
     >"$OUT/survey-$variant.md"; then
     cat "$OUT/survey-$variant.md"
   else
-    echo "(no survey: the $variant configuration does not load)" | tee "$OUT/survey-$variant.md"
+    echo "(no survey: it failed — a fitted configuration that does not validate does not load; see above)" \
+      | tee "$OUT/survey-$variant.md"
   fi
 }
 survey shipped "${overrides[@]}"

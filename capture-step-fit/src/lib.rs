@@ -521,6 +521,21 @@ pub fn fit_logs(logs: &[Log], options: &FitOptions) -> Result<FitReport, FitErro
         realisation::fit(&steps, logs, [sigma.value, delta.value, omega.value])?;
     let omega_from_exchange = omega;
     let sigma_from_exchange = sigma;
+    if (options.omega_from_footstep || options.sigma_from_footstep)
+        && realised_footstep.as_ref().is_some_and(|r| !r.open_loop)
+    {
+        return Err(FitError::NotIdentifiable {
+            parameter: if options.sigma_from_footstep {
+                "sigma"
+            } else {
+                "omega"
+            },
+            reason: "omega or sigma from the realised footstep needs open-loop logs: the \
+                     amp_* columns differ from the command (A ≠ V̌), and the per-unit \
+                     relations they are read from hold for A = V̌"
+                .into(),
+        });
+    }
     let omega = if options.omega_from_footstep {
         omega_from_realised_footstep(realised_footstep.as_ref(), &delta)?
     } else {

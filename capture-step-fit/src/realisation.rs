@@ -71,6 +71,10 @@ pub struct LateralRealisation {
 /// do not excite it).
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Realisation {
+    /// True if every step's amplitude is its command (A = V̌: open-loop logs, or no
+    /// `amp_*` columns) — what the controller's assumed relations, written per unit
+    /// A, presuppose.
+    pub open_loop: bool,
     /// Sagittal.
     pub sagittal: Option<DirectionRealisation>,
     /// Lateral.
@@ -242,7 +246,14 @@ pub(crate) fn fit(
         }
         Err(_) => None,
     };
+    let open_loop = rows.iter().all(|r| {
+        r.amplitude
+            .iter()
+            .zip(&r.command)
+            .all(|(a, c)| (a - c).abs() <= 1e-6)
+    });
     Ok(Some(Realisation {
+        open_loop,
         sagittal,
         lateral,
         yaw,

@@ -3,7 +3,7 @@
 mod common;
 
 use capture_step_core::footstep::FootstepConfig;
-use common::{Disturbance, write_logs};
+use common::{COMMANDS, Disturbance, generate_with, write_logs};
 
 #[test]
 fn the_binary_writes_a_loadable_config_a_report_and_plots() {
@@ -119,4 +119,69 @@ fn configuration_layers_merge_in_order_and_an_error_names_the_file() {
         err.contains("bad.toml") && err.contains("no_such_gain"),
         "{err}"
     );
+}
+
+#[test]
+fn the_binary_takes_the_gait_options_and_a_layered_base() {
+    // Logs with the feet's poses; a base in two layers (a robot's config and a gait's
+    // overrides); C from the step time, ω and σ from the footstep.
+    let dir = tempfile::tempdir().expect("temp dir");
+    let cfg = FootstepConfig::default();
+    let mut args = Vec::new();
+    for (i, cmd) in COMMANDS.iter().enumerate() {
+        let g = generate_with(
+            &cfg,
+            *cmd,
+            10.0,
+            &Disturbance::issue(70 + i as u64, [0.0; 2]),
+            [1.0, 1.0],
+            true,
+        );
+        let path = dir.path().join(format!("feet-{i}.csv"));
+        std::fs::write(&path, &g.csv).expect("write");
+        args.push(path.into_os_string());
+    }
+    let robot = dir.path().join("config.toml");
+    let gait = dir.path().join("gait.toml");
+    std::fs::write(&robot, "[footstep]\nlatency = 0.02\n").expect("write");
+    std::fs::write(&gait, "[motion]\nswing_lift_height = 0.037\n").expect("write");
+    let (out, json) = (dir.path().join("fitted.toml"), dir.path().join("fit.json"));
+    let status = std::process::Command::new(env!("CARGO_BIN_EXE_capture-step-fit"))
+        .args(&args)
+        .arg("--base")
+        .arg(&robot)
+        .arg("--base-overrides")
+        .arg(&gait)
+        .args([
+            "--c-from-step-time",
+            "--omega-from-footstep",
+            "--sigma-from-footstep",
+        ])
+        .arg("--out")
+        .arg(&out)
+        .arg("--json")
+        .arg(&json)
+        .status()
+        .expect("run the binary");
+    assert!(status.success(), "{status:?}");
+    let text = std::fs::read_to_string(&out).expect("toml");
+    assert!(capture_step_fit::fitted_from(&text).is_some());
+    let config: capture_step_core::Config = toml::from_str(&text).expect("a Config");
+    config.validate().expect("valid");
+    // Both layers of the base are kept.
+    assert_eq!(config.footstep.latency, 0.02);
+    assert_eq!(config.motion.swing_lift_height, 0.037);
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).expect("json")).expect("json");
+    for key in [
+        "c_from_trajectory",
+        "sigma_from_exchange",
+        "omega_from_exchange",
+        "step_time",
+    ] {
+        assert!(report.get(key).is_some(), "{key} missing");
+    }
+    let c = report["C"]["value"].as_f64().expect("C");
+    assert!((c - config.footstep.pendulum_constant as f64).abs() < 1e-5 * c);
+    assert!((c - cfg.pendulum_constant as f64).abs() < 0.02 * c, "{c}");
 }

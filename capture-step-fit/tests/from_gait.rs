@@ -20,6 +20,18 @@ fn logs(
     scale: [f64; 2],
     commands: &[[f32; 3]],
 ) -> Vec<std::path::PathBuf> {
+    generated(dir, cfg, scale, commands)
+        .into_iter()
+        .map(|(p, _)| p)
+        .collect()
+}
+
+fn generated(
+    dir: &std::path::Path,
+    cfg: &FootstepConfig,
+    scale: [f64; 2],
+    commands: &[[f32; 3]],
+) -> Vec<(std::path::PathBuf, common::Generated)> {
     commands
         .iter()
         .enumerate()
@@ -34,7 +46,7 @@ fn logs(
             );
             let path = dir.join(format!("gait-{i}.csv"));
             std::fs::write(&path, &g.csv).expect("write");
-            path
+            (path, g)
         })
         .collect()
 }
@@ -108,9 +120,9 @@ fn on_a_pendulum_both_return_the_pendulums_own_parameters() {
 #[test]
 fn sigma_from_the_footstep_is_half_the_realised_step_when_the_gait_steps_longer() {
     // The walker's sagittal footstep scaled by 1.3: the world steps longer than 2σ per
-    // unit A_x. The truth is regressed from the world's own foot positions: the foot
-    // columns hold the old support foot in the new support frame at each exchange, so
-    // the realised step is −foot_x on the first row after an exchange (yaw 0 here).
+    // unit A_x. The truth is the world's own footsteps (new support foot minus old, in
+    // the world frame; no yaw here), regressed in closed form on V̌_x (A = V̌: open
+    // loop), after the first 2 s of each log.
     let cfg = FootstepConfig::default();
     let dir = tempfile::tempdir().expect("temp dir");
     let commands = [
@@ -121,27 +133,16 @@ fn sigma_from_the_footstep_is_half_the_realised_step_when_the_gait_steps_longer(
         [0.0, 0.6, 0.0],
         [0.0, -0.6, 0.0],
     ];
-    let paths = logs(dir.path(), &cfg, [1.3, 1.0], &commands);
+    let logs = generated(dir.path(), &cfg, [1.3, 1.0], &commands);
+    let paths: Vec<std::path::PathBuf> = logs.iter().map(|(p, _)| p.clone()).collect();
     let r = fit(&paths, &both()).expect("fit");
-    // Closed-form regression F_x = k·V̌_x + e over the settled steps (after 2 s).
     let (mut sxx, mut sx, mut sxy, mut sy, mut n) = (0.0, 0.0, 0.0, 0.0, 0.0);
-    for (path, cmd) in paths.iter().zip(&commands) {
-        let text = std::fs::read_to_string(path).expect("read");
-        let mut lines = text.lines();
-        let header: Vec<&str> = lines.next().expect("header").split(',').collect();
-        let col = |name: &str| header.iter().position(|h| *h == name).expect("column");
-        let (t, s, fx) = (col("time"), col("support"), col("foot_x"));
-        let mut last_support = None;
-        for line in lines {
-            let v: Vec<&str> = line.split(',').collect();
-            let support: f64 = v[s].parse().expect("number");
-            let time: f64 = v[t].parse().expect("number");
-            if last_support.is_some_and(|l| l != support) && time > 2.0 {
-                let x = cmd[0] as f64;
-                let y = -v[fx].parse::<f64>().expect("number");
+    for ((_, g), cmd) in logs.iter().zip(&commands) {
+        for (footstep, time) in g.footsteps.iter().zip(&g.exchange_times) {
+            if *time > 2.0 {
+                let (x, y) = (cmd[0] as f64, footstep.0[0]);
                 (sxx, sx, sxy, sy, n) = (sxx + x * x, sx + x, sxy + x * y, sy + y, n + 1.0);
             }
-            last_support = Some(support);
         }
     }
     let k = (n * sxy - sx * sy) / (n * sxx - sx * sx);
@@ -157,9 +158,12 @@ fn sigma_from_the_footstep_is_half_the_realised_step_when_the_gait_steps_longer(
         r.sigma.value,
         0.5 * k
     );
-    // Longer than the pendulum's 2σ per unit: the option moved σ.
+    // Longer than the pendulum's 2σ per unit: the option moved σ, and the CoM's σ (kept
+    // in the report) did not follow it.
     let sigma = cfg.sagittal_exchange as f64;
     assert!(r.sigma.value > 1.03 * sigma, "{} vs {sigma}", r.sigma.value);
+    let from_exchange = r.sigma_from_exchange.expect("kept").value;
+    assert!(r.sigma.value > from_exchange + 5.0 * r.sigma.std, "{r:?}");
 }
 
 #[test]
@@ -181,13 +185,39 @@ fn without_the_gait_they_need_both_options_say_what_is_missing() {
         }
         other => panic!("{other:?}"),
     }
-    // No forward or backward walking: no sagittal realisation.
-    let sideways = [[0.0, 0.0, 0.0], [0.0, 0.6, 0.0], [0.0, -0.6, 0.0]];
-    let paths = logs(dir.path(), &cfg, [1.0, 1.0], &sideways);
+    // Closed-loop logs (amplitudes other than the command): the per-unit relations the
+    // options read hold for A = V̌ only.
+    let paths = logs(dir.path(), &cfg, [1.0, 1.0], &COMMANDS);
+    for path in &paths {
+        let text = std::fs::read_to_string(path).expect("read");
+        let mut lines = text.lines();
+        let header = lines.next().expect("header");
+        let names: Vec<&str> = header.split(',').collect();
+        let col = |n: &str| names.iter().position(|h| *h == n).expect("column");
+        let (cx, cy, cz) = (col("cmd_x"), col("cmd_y"), col("cmd_yaw"));
+        let mut out = format!("{header},amp_x,amp_y,amp_yaw\n");
+        for line in lines {
+            let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap_or(0.0)).collect();
+            out.push_str(&format!("{line},{},{},{}\n", v[cx] + 0.1, v[cy], v[cz]));
+        }
+        std::fs::write(path, out).expect("write");
+    }
     let only_sigma = FitOptions {
         sigma_from_footstep: true,
         ..FitOptions::default()
     };
+    match fit(&paths, &only_sigma) {
+        Err(FitError::NotIdentifiable {
+            parameter: "sigma",
+            reason,
+        }) => assert!(reason.contains("open-loop"), "{reason}"),
+        other => panic!("{other:?}"),
+    }
+    // Without the options the same logs fit.
+    assert!(fit(&paths, &FitOptions::default()).is_ok());
+    // No forward or backward walking: no sagittal realisation.
+    let sideways = [[0.0, 0.0, 0.0], [0.0, 0.6, 0.0], [0.0, -0.6, 0.0]];
+    let paths = logs(dir.path(), &cfg, [1.0, 1.0], &sideways);
     match fit(&paths, &only_sigma) {
         Err(FitError::NotIdentifiable {
             parameter: "sigma",

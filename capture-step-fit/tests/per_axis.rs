@@ -116,6 +116,27 @@ fn per_axis_fit_recovers_different_sagittal_and_lateral_constants() {
     check("per axis", "C_y", per_axis.c, C_Y as f64, 0.02);
     assert_eq!(per_axis.pendulum_constants(), [c_x.value, per_axis.c.value]);
     check_reference("per axis", &per_axis, &truth);
+    // C from the step time replaces the lateral C_y only: the step time is the lateral
+    // orbit's (2·acosh(δ/α)/C_y), and C_x stays the trajectory's.
+    let timed = fit_files(
+        &paths.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
+        &FitOptions {
+            per_axis_pendulum: true,
+            c_from_step_time: true,
+            ..FitOptions::default()
+        },
+    )
+    .expect("fit");
+    check(
+        "per axis, C from the step time",
+        "C_y",
+        timed.c,
+        C_Y as f64,
+        0.02,
+    );
+    assert_eq!(timed.c_x, Some(c_x));
+    assert_eq!(timed.c_from_trajectory, Some(per_axis.c));
+    assert_eq!(timed.pendulum_constants(), [c_x.value, timed.c.value]);
     for (name, b, true_b) in [
         ("b_x", per_axis.com_offset.x, offset[0]),
         ("b_y", per_axis.com_offset.y, offset[1]),
