@@ -15,6 +15,11 @@ pub struct SurvivalCurves {
     /// The fraction of phases still capturable after the push: the bound for any
     /// controller.
     pub capturable: Vec<(f64, f64)>,
+    /// The fraction still capturable by a controller that sees the push only after the
+    /// sensor's delay and walks the same gait
+    /// ([`Experiment::delay_aware_push_per_phase`]); empty without delay (it would lie
+    /// on the capturable curve, one tick apart).
+    pub delay_aware: Vec<(f64, f64)>,
 }
 
 /// "walking in place" or "walking at V = (x, y, yaw)", with the sensor conditions if
@@ -43,11 +48,13 @@ const OPEN_LOOP: RGBColor = RGBColor(214, 96, 77);
 const CAPTURE_STEP: RGBColor = RGBColor(33, 102, 172);
 const LIMIT: RGBColor = RGBColor(90, 90, 90);
 const DEADBEAT: RGBColor = RGBColor(27, 158, 119);
+const DELAY: RGBColor = RGBColor(152, 78, 163);
 
 /// Four panels (forward, backward, left, right): the fraction of the random push phases
 /// survived against the push, for both walkers; dashed: the fraction still capturable
 /// (no controller can do better), the 95 % line, and where the capturable fraction
-/// crosses it (the reported bound).
+/// crosses it (the reported bound); dotted, with sensor delay: the fraction still
+/// capturable by a controller with that delay walking the same gait.
 pub fn survival(
     path: &Path,
     report: &Report,
@@ -109,6 +116,23 @@ pub fn survival(
             ))?
             .label("still capturable (bound)")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], LIMIT.stroke_width(2)));
+        if !c.delay_aware.is_empty() {
+            chart
+                .draw_series(DashedLineSeries::new(
+                    c.delay_aware.iter().copied(),
+                    2,
+                    4,
+                    DELAY.stroke_width(2),
+                ))?
+                .label(format!(
+                    "still capturable {:.0} ms late (delay-aware bound {:.2})",
+                    report.conditions.latency * 1e3,
+                    r.delay_aware_limit
+                ))
+                .legend(|(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], DELAY.stroke_width(2))
+                });
+        }
         chart
             .draw_series(LineSeries::new(
                 c.open_loop.iter().copied(),
@@ -256,20 +280,28 @@ pub fn write_all(e: &Experiment, report: &Report, dir: &Path) -> PlotResult {
                 s.spawn(move || {
                     let max = report.get(d).capturability_limit * 1.25;
                     let curve = |k| e.survival_curve(k, d, 0.02, max).unwrap_or_default();
-                    let per_phase = e.capturable_push_per_phase(d).unwrap_or_default();
-                    let n = per_phase.len().max(1) as f64;
-                    let capturable = (0..=(max / 0.005) as usize)
-                        .map(|k| {
-                            let m = k as f64 * 0.005;
-                            (m, per_phase.iter().filter(|&&p| p >= m).count() as f64 / n)
-                        })
-                        .collect();
+                    let fraction = |per_phase: &[f64]| -> Vec<(f64, f64)> {
+                        let n = per_phase.len().max(1) as f64;
+                        (0..=(max / 0.005) as usize)
+                            .map(|k| {
+                                let m = k as f64 * 0.005;
+                                (m, per_phase.iter().filter(|&&p| p >= m).count() as f64 / n)
+                            })
+                            .collect()
+                    };
+                    let capturable = fraction(&e.capturable_push_per_phase(d).unwrap_or_default());
+                    let delay_aware = if e.sensor.latency_ticks > 0 {
+                        fraction(&e.delay_aware_push_per_phase(d).unwrap_or_default())
+                    } else {
+                        Vec::new()
+                    };
                     (
                         d,
                         SurvivalCurves {
                             open_loop: curve(WalkerKind::OpenLoop),
                             capture_step: curve(WalkerKind::CaptureStep),
                             capturable,
+                            delay_aware,
                         },
                     )
                 })
