@@ -631,9 +631,20 @@ impl Experiment {
     /// The per-phase records of one direction: the phase, where in its step it falls,
     /// the capture-step limit and the capturability bound at it.
     pub fn phase_records(&self, direction: Direction) -> Result<Vec<PhaseRecord>, ConfigError> {
-        let snapshots = self.snapshots(WalkerKind::CaptureStep)?;
         let bounds = self.capturable_push_per_phase(direction)?;
         let delay_aware = self.delay_aware_push_per_phase(direction)?;
+        self.phase_records_with(direction, bounds, delay_aware)
+    }
+
+    /// [`phase_records`](Self::phase_records) with the two bounds per phase already
+    /// computed.
+    fn phase_records_with(
+        &self,
+        direction: Direction,
+        bounds: Vec<f64>,
+        delay_aware: Vec<f64>,
+    ) -> Result<Vec<PhaseRecord>, ConfigError> {
+        let snapshots = self.snapshots(WalkerKind::CaptureStep)?;
         let limits = self.capture_step_push_per_phase(direction)?;
         let dt = snapshots.first().map_or(0.01, |s| s.dt);
         Ok(self
@@ -669,8 +680,13 @@ impl Experiment {
                 .iter()
                 .map(|&d| {
                     s.spawn(move || -> Result<DirectionOutcome, ConfigError> {
+                        // Each bound per phase once: for its limit and the records.
+                        let bounds = self.capturable_push_per_phase(d)?;
+                        let delay_aware = self.delay_aware_push_per_phase(d)?;
+                        let capturability_limit = self.limit_on_grid(bounds.clone());
+                        let delay_aware_limit = self.limit_on_grid(delay_aware.clone());
                         let records = if self.per_phase {
-                            self.phase_records(d)?
+                            self.phase_records_with(d, bounds, delay_aware)?
                         } else {
                             Vec::new()
                         };
@@ -679,8 +695,8 @@ impl Experiment {
                             DirectionResult {
                                 open_loop: self.largest_survived(WalkerKind::OpenLoop, d)?,
                                 capture_step: self.largest_survived(WalkerKind::CaptureStep, d)?,
-                                capturability_limit: self.capturability_limit(d)?,
-                                delay_aware_limit: self.delay_aware_limit(d)?,
+                                capturability_limit,
+                                delay_aware_limit,
                                 phase_ratio: PhaseRatioStats::of(&records),
                                 delay_aware_ratio: PhaseRatioStats::of_delay_aware(&records),
                             },
