@@ -1,5 +1,6 @@
 //! What a run's log says beyond the summary: the footsteps footstep control commanded
-//! against the ones the robot made, and the support exchanges.
+//! against the ones the robot made, how well footstep control knew the CoM state
+//! ([`state_error`]), and the support exchanges.
 //!
 //! **Commanded footstep** of a step (support frame of that step, m): footstep control's
 //! `c' + S'` — c' the LIPM prediction of the latency-compensated CoM state (telemetry
@@ -23,8 +24,9 @@
 
 use crate::log::LogRow;
 use capture_step_core::Mode;
+use capture_step_core::Side;
 use capture_step_core::footstep::{FootstepConfig, balance, lipm, reference};
-use capture_step_core::types::{Amplitude, Command};
+use capture_step_core::types::{Amplitude, ComState, Command};
 use serde::Serialize;
 
 /// One step's commanded and realised footstep (support frame of the step, m).
@@ -135,6 +137,174 @@ pub fn footstep_error(steps: &[Footstep]) -> FootstepError {
     }
 }
 
+/// Bias, spread and root mean square of an estimate's error (estimate − truth).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct ErrorStats {
+    /// Mean error.
+    pub bias: f64,
+    /// Standard deviation of the error (population).
+    pub sd: f64,
+    /// Root mean square of the error.
+    pub rms: f64,
+}
+
+impl ErrorStats {
+    fn of(errors: &[f64]) -> ErrorStats {
+        if errors.is_empty() {
+            return ErrorStats::default();
+        }
+        let n = errors.len() as f64;
+        let bias = errors.iter().sum::<f64>() / n;
+        let square = errors.iter().map(|e| e * e).sum::<f64>() / n;
+        ErrorStats {
+            bias,
+            sd: libm::sqrt((square - bias * bias).max(0.0)),
+            rms: libm::sqrt(square),
+        }
+    }
+}
+
+/// The error of one CoM state estimate, per component (support-foot frame).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct ComStateError {
+    /// Sagittal position, m.
+    pub x_m: ErrorStats,
+    /// Sagittal velocity, m/s.
+    pub vx_mps: ErrorStats,
+    /// Lateral position, m.
+    pub y_m: ErrorStats,
+    /// Lateral velocity, m/s.
+    pub vy_mps: ErrorStats,
+}
+
+/// How well footstep control knew the CoM state over a run: its three states against
+/// the ground truth of the instant each describes (see [`state_error`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct StateError {
+    /// Ticks compared.
+    pub samples: usize,
+    /// State estimation's measurement rx (telemetry `com_measured`) against the truth
+    /// `observation_delay` before the tick (the instant its sensor readings describe).
+    pub measured: ComStateError,
+    /// The predictive filter's model mx (telemetry `com_filtered`), which lives at the
+    /// measurement's instant, against the same truth.
+    pub filtered: ComStateError,
+    /// The latency-compensated state tx (telemetry `com_predicted`), on which balance
+    /// control acts, against the truth `actuation_delay` after the tick (when the
+    /// tick's joint targets reach the servos).
+    pub predicted: ComStateError,
+    /// The measurement rx taken as that instant's state (no latency compensation)
+    /// against the same truth as `predicted`: what compensating the latency must beat.
+    pub measured_uncompensated: ComStateError,
+    /// The delays used, s: (observation, actuation).
+    pub delays_s: [f64; 2],
+}
+
+/// The state-estimate errors of a log: every tick in mode `walking` whose target
+/// instants (t − `observation_delay`, t + `actuation_delay`) fall between two logged
+/// ticks that are also walking and report the same support foot as it (so the truth
+/// is in the same foot's frame). The truth is interpolated linearly between ticks: its
+/// position at the tick's time, its velocity (a difference over the last period) half
+/// a period before.
+pub fn state_error(log: &[LogRow], observation_delay: f64, actuation_delay: f64) -> StateError {
+    let mut errors: [[Vec<f64>; 4]; 4] = Default::default();
+    // When each logged truth sample holds: positions at the tick, velocities (a
+    // difference over the last period) half a period before it.
+    let position_times: Vec<f64> = log.iter().map(|r| r.time).collect();
+    let velocity_times: Vec<f64> = log
+        .iter()
+        .enumerate()
+        .map(|(k, r)| {
+            let period = if k > 0 { r.time - log[k - 1].time } else { 0.0 };
+            r.time - 0.5 * period
+        })
+        .collect();
+    // Truth component `c` (0 x, 1 ẋ, 2 y, 3 ẏ) at `at`, in the frame of `support`.
+    let truth_at = |at: f64, c: usize, support: Side| -> Option<f64> {
+        let times = if c % 2 == 0 {
+            &position_times
+        } else {
+            &velocity_times
+        };
+        let hi = times.partition_point(|&t| t < at);
+        if hi == 0 || hi >= times.len() {
+            return None;
+        }
+        let lo = hi - 1;
+        let usable = |k: usize| {
+            log[k].telemetry.mode == Mode::Walking && log[k].telemetry.support == support
+        };
+        if !(usable(lo) && usable(hi)) {
+            return None;
+        }
+        let (t0, t1) = (times[lo], times[hi]);
+        let w = if t1 > t0 { (at - t0) / (t1 - t0) } else { 1.0 };
+        let (v0, v1) = (
+            log[lo].truth.com_in_support[c],
+            log[hi].truth.com_in_support[c],
+        );
+        Some(v0 + w * (v1 - v0))
+    };
+    let mut samples = 0;
+    for row in log {
+        let tm = &row.telemetry;
+        if tm.mode != Mode::Walking {
+            continue;
+        }
+        let mut truth = [[0.0; 4]; 2];
+        let mut complete = true;
+        for (k, at) in [row.time - observation_delay, row.time + actuation_delay]
+            .into_iter()
+            .enumerate()
+        {
+            for (c, slot) in truth[k].iter_mut().enumerate() {
+                match truth_at(at, c, tm.support) {
+                    Some(v) => *slot = v,
+                    None => complete = false,
+                }
+            }
+        }
+        let estimates = [
+            tm.com_measured,
+            tm.com_filtered,
+            tm.com_predicted,
+            tm.com_measured,
+        ];
+        let components = |s: &ComState| {
+            [
+                f64::from(s.x),
+                f64::from(s.vx),
+                f64::from(s.y),
+                f64::from(s.vy),
+            ]
+        };
+        if !complete || !estimates.iter().all(|s| s.is_finite()) {
+            continue;
+        }
+        samples += 1;
+        for (e, estimate) in estimates.iter().enumerate() {
+            let against = if e >= 2 { &truth[1] } else { &truth[0] };
+            for (c, value) in components(estimate).into_iter().enumerate() {
+                errors[e][c].push(value - against[c]);
+            }
+        }
+    }
+    let summary = |e: &[Vec<f64>; 4]| ComStateError {
+        x_m: ErrorStats::of(&e[0]),
+        vx_mps: ErrorStats::of(&e[1]),
+        y_m: ErrorStats::of(&e[2]),
+        vy_mps: ErrorStats::of(&e[3]),
+    };
+    StateError {
+        samples,
+        measured: summary(&errors[0]),
+        filtered: summary(&errors[1]),
+        predicted: summary(&errors[2]),
+        measured_uncompensated: summary(&errors[3]),
+        delays_s: [observation_delay, actuation_delay],
+    }
+}
+
 /// Ground-truth support exchanges: the indices of the log rows where `true_support`
 /// changes.
 pub fn true_exchanges(log: &[LogRow]) -> Vec<usize> {
@@ -147,8 +317,166 @@ pub fn true_exchanges(log: &[LogRow]) -> Vec<usize> {
 
 #[cfg(test)]
 mod tests {
-    use super::within_step_limits;
+    use super::{state_error, within_step_limits};
+    use crate::log::{LogRow, TruthState};
     use capture_step_core::footstep::FootstepConfig;
+    use capture_step_core::types::ComState;
+    use capture_step_core::{ImuReading, JointArray, Mode, Sensors, Side, Telemetry};
+
+    const PERIOD: f64 = 0.01;
+    const OBSERVATION: f64 = 0.015;
+    const ACTUATION: f64 = 0.01;
+
+    /// The true CoM (x, ẋ, y, ẏ) at time t: positions quadratic in t, so the
+    /// velocities are linear and their exact value at any instant is known.
+    fn truth(t: f64) -> [f64; 4] {
+        [
+            0.02 + 0.1 * t + 0.3 * t * t,
+            0.1 + 0.6 * t,
+            -0.05 + 0.2 * t - 0.1 * t * t,
+            0.2 - 0.2 * t,
+        ]
+    }
+
+    /// A log whose every tick holds what the simulator records: the truth position at
+    /// the tick and the velocity as the difference over the last period (the
+    /// quadratic's exact mean velocity over it, i.e. its velocity half a period
+    /// before), and estimates = the truth of the instant each describes + `offset`.
+    fn log(n: usize, offset: [f32; 4], support: impl Fn(usize) -> Side) -> Vec<LogRow> {
+        let state = |v: [f64; 4], o: [f32; 4]| ComState {
+            x: v[0] as f32 + o[0],
+            vx: v[1] as f32 + o[1],
+            y: v[2] as f32 + o[2],
+            vy: v[3] as f32 + o[3],
+        };
+        (0..n)
+            .map(|k| {
+                let t = k as f64 * PERIOD;
+                let position = truth(t);
+                let velocity = truth(t - 0.5 * PERIOD);
+                let truth_row = TruthState {
+                    com_in_support: [position[0], velocity[1], position[2], velocity[3]],
+                    ..TruthState::default()
+                };
+                let telemetry = Telemetry {
+                    mode: Mode::Walking,
+                    support: support(k),
+                    com_measured: state(truth(t - OBSERVATION), offset),
+                    com_filtered: state(truth(t - OBSERVATION), [0.0; 4]),
+                    com_predicted: state(truth(t + ACTUATION), [-offset[0], 0.0, 0.0, 0.0]),
+                    ..Telemetry::default()
+                };
+                LogRow::new(
+                    t,
+                    &telemetry,
+                    &Sensors {
+                        joint_angles: JointArray::splat(0.0),
+                        imu: ImuReading::Missing,
+                        dt: PERIOD as f32,
+                        joint_valid: JointArray::splat(true),
+                    },
+                    &JointArray::splat(0.0),
+                    &truth_row,
+                )
+            })
+            .collect()
+    }
+
+    #[test]
+    fn state_errors_are_taken_against_the_truth_of_the_instant_each_state_describes() {
+        let offset = [0.004, -0.03, 0.002, 0.05];
+        let rows = log(200, offset, |_| Side::Right);
+        let e = state_error(&rows, OBSERVATION, ACTUATION);
+        // Every tick but those whose instants fall outside the log: t − 15 ms needs two
+        // earlier ticks, t + 10 ms one later (a velocity half a period back: one more).
+        assert!((195..=198).contains(&e.samples), "{}", e.samples);
+        // Linear interpolation of the quadratic positions errs by at most
+        // max|ẍ|·period²/8 = 0.6 · 1e-4 / 8 = 7.5e-6 m (halfway between ticks, as
+        // t − 15 ms is); the velocities are linear, so exact up to f32 rounding.
+        let tolerance = [1e-5, 2e-6, 1e-5, 2e-6];
+        let m = &e.measured;
+        for ((stat, o), tol) in [m.x_m, m.vx_mps, m.y_m, m.vy_mps]
+            .iter()
+            .zip(offset)
+            .zip(tolerance)
+        {
+            assert!((stat.bias - f64::from(o)).abs() < tol, "{stat:?} vs {o}");
+            assert!(stat.sd < tol, "{stat:?}");
+            assert!((stat.rms - f64::from(o.abs())).abs() < tol, "{stat:?}");
+        }
+        let f = &e.filtered;
+        for (stat, tol) in [f.x_m, f.vx_mps, f.y_m, f.vy_mps].iter().zip(tolerance) {
+            assert!(stat.rms < tol, "{stat:?}");
+        }
+        // The prediction is compared 10 ms *ahead* (on a tick: exact); against the
+        // measured instant it would be off by the motion over 25 ms.
+        assert!(
+            (e.predicted.x_m.bias + f64::from(offset[0])).abs() < 2e-6,
+            "{:?}",
+            e.predicted.x_m
+        );
+        assert!(e.predicted.vx_mps.rms < 2e-6 && e.predicted.vy_mps.rms < 2e-6);
+        // Uncompensated, the measurement lags the truth when the targets act by 25 ms:
+        // x(t − 15 ms) − x(t + 10 ms) = −0.025·(0.1 + 0.6·t̄) (t̄ the midpoint), so its
+        // mean over the log is that at the mean t̄, its spread that of a linear ramp.
+        let u = &e.measured_uncompensated;
+        assert!(u.x_m.bias < f64::from(offset[0]) - 0.0025, "{:?}", u.x_m);
+        assert!(u.x_m.sd > 1e-3, "{:?}", u.x_m);
+        assert!(
+            (u.vx_mps.bias - (f64::from(offset[1]) - 0.6 * 0.025)).abs() < 2e-6,
+            "{:?}",
+            u.vx_mps
+        );
+        assert_eq!(e.delays_s, [OBSERVATION, ACTUATION]);
+    }
+
+    #[test]
+    fn a_velocity_compared_without_its_half_period_would_show() {
+        // The same log read as if the velocity held at the tick: biased by half a
+        // period of acceleration (0.6 m/s² · 5 ms = 3 mm/s in x). The analysis must not.
+        let rows = log(100, [0.0; 4], |_| Side::Right);
+        let e = state_error(&rows, OBSERVATION, ACTUATION);
+        assert!(
+            e.measured.vx_mps.bias.abs() < 2e-6,
+            "{:?}",
+            e.measured.vx_mps
+        );
+        assert!(
+            e.measured.vy_mps.bias.abs() < 2e-6,
+            "{:?}",
+            e.measured.vy_mps
+        );
+    }
+
+    #[test]
+    fn ticks_whose_truth_lies_in_another_foot_frame_or_outside_walking_are_left_out() {
+        // The estimated support changes at tick 50: a tick's measured instant lies
+        // 15 ms back, so ticks 50–52 would need truth from the old foot's frame.
+        let rows = log(
+            100,
+            [0.0; 4],
+            |k| if k < 50 { Side::Right } else { Side::Left },
+        );
+        let all = state_error(&log(100, [0.0; 4], |_| Side::Right), OBSERVATION, ACTUATION);
+        let split = state_error(&rows, OBSERVATION, ACTUATION);
+        assert!(split.samples < all.samples);
+        assert!(
+            split.samples >= all.samples - 5,
+            "{} vs {}",
+            split.samples,
+            all.samples
+        );
+        let mut standing = log(100, [0.0; 4], |_| Side::Right);
+        for row in standing.iter_mut().take(60) {
+            row.telemetry.mode = Mode::Halt;
+        }
+        let e = state_error(&standing, OBSERVATION, ACTUATION);
+        assert!(e.samples < 40 && e.samples > 30, "{}", e.samples);
+        // Nothing to compare: zeros, not NaN.
+        let none = state_error(&[], OBSERVATION, ACTUATION);
+        assert_eq!(none.samples, 0);
+        assert!(none.predicted.vy_mps.rms == 0.0 && none.measured.x_m.bias == 0.0);
+    }
 
     #[test]
     fn the_commanded_landing_is_limited_as_the_controller_limits_it() {

@@ -284,6 +284,11 @@ pub struct TruthState {
     /// (yaw, rad) in the frame of the support foot that *state estimation* reports
     /// (origin at that foot's sole centre, x along its heading), from the true poses.
     pub swing_foot: [f64; 3],
+    /// The whole-robot CoM in the frame state estimation's CoM is expressed in: origin at
+    /// the sole centre of the support foot that *state estimation* reports, x along that
+    /// foot's heading, as (x, ẋ, y, ẏ) (m, m/s; the velocity is `com_velocity` rotated
+    /// into the frame: the support foot is taken to stand still).
+    pub com_in_support: [f64; 4],
     /// True joint angles in the core's convention, rad.
     pub joints: [f64; JOINT_COUNT],
 }

@@ -13,7 +13,9 @@
 //! capture-step-sim walk --robot capture-step-sim/robots/kid-size --duration 60 \
 //!     --noise-scale 2 --latency 0.054 --imu-bias-deg 2 --weak-servo left_knee:0.5
 //! ```
-use capture_step_sim::analysis::{FootstepError, footstep_error, footsteps};
+use capture_step_sim::analysis::{
+    FootstepError, StateError, footstep_error, footsteps, state_error,
+};
 use capture_step_sim::faults::{
     EncoderGlitch, FaultConfig, ServoDropout, WeakServo, parse_encoder_glitch, parse_imu_bias,
     parse_servo_dropout, parse_weak_servo,
@@ -510,6 +512,7 @@ struct WalkOutput<'a> {
     #[serde(skip_serializing_if = "Option::is_none")]
     segments: Option<Vec<SegmentResult>>,
     footstep_error: FootstepError,
+    state_error: StateError,
 }
 
 /// The `push` JSON.
@@ -591,6 +594,11 @@ fn run(cli: Cli) -> Result<(), SimError> {
                 summary: &result.summary,
                 segments,
                 footstep_error: footstep_error(&steps),
+                state_error: state_error(
+                    &result.log,
+                    robot.sensors.observation_delay,
+                    robot.sensors.actuation_delay,
+                ),
             };
             let line = encode(&output)?;
             if let Some(path) = &csv {

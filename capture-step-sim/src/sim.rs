@@ -632,6 +632,14 @@ impl GroundTruth {
             dyaw += core::f64::consts::TAU;
         }
         let swing_foot = [c * dx + s * dy, -s * dx + c * dy, dyaw];
+        let (cx, cy) = (com[0] - sp[0], com[1] - sp[1]);
+        let (vx, vy) = (com_velocity[0], com_velocity[1]);
+        let com_in_support = [
+            c * cx + s * cy,
+            c * vx + s * vy,
+            -s * cx + c * cy,
+            -s * vx + c * vy,
+        ];
         TruthState {
             com,
             com_velocity,
@@ -643,6 +651,7 @@ impl GroundTruth {
             foot_xy: [[left[0], left[1]], [right[0], right[1]]],
             support: self.support.support().sign(),
             swing_foot,
+            com_in_support,
             joints: core.0,
         }
     }

@@ -4,7 +4,9 @@
 //! collected in job order, so a survey gives the same results on any number of threads
 //! (tested: 1 thread against 2).
 
-use crate::analysis::{FootstepError, footstep_error, footsteps};
+use crate::analysis::{
+    ComStateError, FootstepError, StateError, footstep_error, footsteps, state_error,
+};
 use crate::error::SimError;
 use crate::robot::Robot;
 use crate::sim::{Achieved, Scenario, run_robot};
@@ -34,6 +36,8 @@ pub struct RunResult {
     pub step_frequency_hz: f64,
     /// Commanded vs realised footsteps.
     pub footstep_error: FootstepError,
+    /// How well footstep control knew the CoM state (against ground truth).
+    pub state_error: StateError,
 }
 
 /// One command's aggregate over the seeds.
@@ -60,6 +64,14 @@ pub struct CommandSummary {
     pub mean_footstep_error_m: f64,
     /// Steps in that mean.
     pub footstep_steps: usize,
+    /// Root mean square error of the latency-compensated state tx on which balance
+    /// control acts (telemetry `com_predicted` against the truth when the tick's targets
+    /// act), over every compared tick of every run: x (m), ẋ (m/s), y (m), ẏ (m/s).
+    pub predicted_state_rms: [f64; 4],
+    /// The same for state estimation's measurement rx against the truth of its instant.
+    pub measured_state_rms: [f64; 4],
+    /// The same for rx taken as the state when the targets act (uncompensated).
+    pub uncompensated_state_rms: [f64; 4],
 }
 
 /// A whole survey.
@@ -152,6 +164,11 @@ pub fn rollout(robot: &Robot, scenario: &Scenario, seed: u64) -> Result<RunResul
         achieved: result.summary.achieved,
         step_frequency_hz: result.summary.step_frequency_hz,
         footstep_error: footstep_error(&steps),
+        state_error: state_error(
+            &result.log,
+            robot.sensors.observation_delay,
+            robot.sensors.actuation_delay,
+        ),
     })
 }
 
@@ -220,7 +237,28 @@ fn summarise(
         .iter()
         .map(|r| r.footstep_error.mean_m * r.footstep_error.steps as f64)
         .sum();
+    let pooled = |pick: &dyn Fn(&StateError) -> [f64; 4]| {
+        let samples: usize = mine.iter().map(|r| r.state_error.samples).sum();
+        let mut out = [0.0; 4];
+        if samples > 0 {
+            for (c, slot) in out.iter_mut().enumerate() {
+                let square: f64 = mine
+                    .iter()
+                    .map(|r| {
+                        let e = pick(&r.state_error)[c];
+                        r.state_error.samples as f64 * e * e
+                    })
+                    .sum();
+                *slot = libm::sqrt(square / samples as f64);
+            }
+        }
+        out
+    };
+    let rms = |e: &ComStateError| [e.x_m.rms, e.vx_mps.rms, e.y_m.rms, e.vy_mps.rms];
     CommandSummary {
+        predicted_state_rms: pooled(&|s| rms(&s.predicted)),
+        measured_state_rms: pooled(&|s| rms(&s.measured)),
+        uncompensated_state_rms: pooled(&|s| rms(&s.measured_uncompensated)),
         command,
         closed_loop,
         runs: mine.len(),
@@ -241,7 +279,7 @@ fn summarise(
 /// The survey's summary as a Markdown table.
 pub fn table(survey: &Survey) -> String {
     let mut s = format!(
-        "{} · {} s per run · seeds {:?}\n\n| command | loop | survived | survivors' vx, vy, vyaw | reference vx, vy | steps/s | footstep error (m, steps) | fall times (s) |\n|---|---|---|---|---|---|---|---|\n",
+        "{} · {} s per run · seeds {:?}\n\n| command | loop | survived | survivors' vx, vy, vyaw | reference vx, vy | steps/s | footstep error (m, steps) | fall times (s) | state error rms, rx / rx late / tx: x, y (mm); ẋ, ẏ (m/s) |\n|---|---|---|---|---|---|---|---|---|\n",
         survey.robot, survey.duration_s, survey.seeds
     );
     for c in &survey.summary {
@@ -253,7 +291,7 @@ pub fn table(survey: &Survey) -> String {
             .map_or("–".to_string(), |f| format!("{f:.2}"));
         let falls: Vec<String> = c.fall_times_s.iter().map(|t| format!("{t:.1}")).collect();
         s.push_str(&format!(
-            "| {}, {}, {} | {} | {} of {} | {} | {:.3}, {:.3} | {} | {:.3} ({}) | {} |\n",
+            "| {}, {}, {} | {} | {} of {} | {} | {:.3}, {:.3} | {} | {:.3} ({}) | {} | {} |\n",
             c.command[0],
             c.command[1],
             c.command[2],
@@ -270,10 +308,31 @@ pub fn table(survey: &Survey) -> String {
                 "–".to_string()
             } else {
                 falls.join(" ")
-            }
+            },
+            state_cell(
+                &c.measured_state_rms,
+                &c.uncompensated_state_rms,
+                &c.predicted_state_rms
+            ),
         ));
     }
     s
+}
+
+/// "rx / rx late / tx", each "x, y; ẋ, ẏ" with positions in mm, velocities in m/s:
+/// the measurement against the truth of its instant, the measurement against the truth
+/// when the targets act, and the latency-compensated state against that truth.
+fn state_cell(measured: &[f64; 4], late: &[f64; 4], predicted: &[f64; 4]) -> String {
+    let one = |e: &[f64; 4]| {
+        format!(
+            "{:.1}, {:.1}; {:.3}, {:.3}",
+            1e3 * e[0],
+            1e3 * e[2],
+            e[1],
+            e[3]
+        )
+    };
+    format!("{} / {} / {}", one(measured), one(late), one(predicted))
 }
 
 /// Parses seeds: `A..B` (inclusive), or a comma-separated list, or a mix

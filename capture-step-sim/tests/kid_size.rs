@@ -135,3 +135,33 @@ fn its_open_loop_logs_fit_a_pendulum_near_the_one_its_com_height_gives() {
         .validate()
         .expect("the fitted configuration validates");
 }
+
+#[test]
+fn state_estimation_from_encoders_and_imu_agrees_with_the_simulated_physics() {
+    // The CoM state the controller measures (joint encoders + IMU, through the sensor
+    // model's noise, quantisation and 15 ms delay) against MuJoCo's own whole-body CoM
+    // in the same support-foot frame, at the instant the readings describe. Measured
+    // (seed 3, 0.2 forward, 10 s; README "How well the controller knows its state"):
+    // x bias −3.9 mm, sd 1.7 mm; y sd 6.7 mm; ẋ sd 0.029, ẏ sd 0.087 m/s.
+    let robot = Robot::load(kid_dir()).expect("loads");
+    let result = run_walk(kid_dir(), &Scenario::walk([0.2, 0.0, 0.0], 10.0), 3).expect("runs");
+    assert!(!result.summary.fell, "{:?}", result.summary);
+    let e = capture_step_sim::analysis::state_error(
+        &result.log,
+        robot.sensors.observation_delay,
+        robot.sensors.actuation_delay,
+    );
+    // About 8.5 s of walking at 100 Hz, less the ticks next to an exchange.
+    assert!(e.samples > 600, "{}", e.samples);
+    let m = &e.measured;
+    for stat in [m.x_m, m.vx_mps, m.y_m, m.vy_mps]
+        .iter()
+        .chain([e.filtered.x_m, e.predicted.vy_mps].iter())
+    {
+        assert!(stat.bias.is_finite() && stat.sd.is_finite() && stat.rms.is_finite());
+    }
+    assert!(m.x_m.bias.abs() < 0.01 && m.x_m.sd < 0.004, "{:?}", m.x_m);
+    assert!(m.y_m.bias.abs() < 0.01 && m.y_m.sd < 0.012, "{:?}", m.y_m);
+    assert!(m.vx_mps.rms < 0.06, "{:?}", m.vx_mps);
+    assert!(m.vy_mps.rms < 0.15, "{:?}", m.vy_mps);
+}
