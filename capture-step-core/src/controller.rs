@@ -83,6 +83,8 @@ pub struct Controller {
     time_us: u64,
     /// The support exchange the motion generator executed last tick (its age then).
     executed_exchange: Option<Exchange>,
+    /// A safe stop is under way ([`Controller::safe_stop`]) until the halt pose.
+    safe_stopping: bool,
     telemetry: Telemetry,
 }
 
@@ -105,6 +107,7 @@ impl Controller {
             imu_fault_time: 0.0,
             time_us: 0,
             executed_exchange: None,
+            safe_stopping: false,
             telemetry: Telemetry::default(),
         })
     }
@@ -127,6 +130,23 @@ impl Controller {
         self.walking_requested = walking;
     }
 
+    /// Stops stepping now, for a fault (a servo that stopped answering): unlike
+    /// `set_walking(false)` it does not wait for the command to ramp down and for a
+    /// support exchange, and the gait blends out at `motion.safe_stop_blend_rate`
+    /// (default 10/s: 0.1 s) instead of `motion.gait_blend_rate`. Mode `Stopping`, then
+    /// `Halt`; requests to walk are ignored until `Halt` is reached. Nothing happens in
+    /// `Halt` or `Fallen`. The policy that calls it (how many stale cycles) is the
+    /// caller's: `capture-step-hal`'s board loop after `safe_stop_after` cycles.
+    pub fn safe_stop(&mut self) {
+        self.walking_requested = false;
+        self.safe_stopping = matches!(self.mode, Mode::Starting | Mode::Walking | Mode::Stopping);
+    }
+
+    /// True from [`safe_stop`](Self::safe_stop) until the halt pose is reached.
+    pub fn safe_stopping(&self) -> bool {
+        self.safe_stopping
+    }
+
     /// Capture steps (`true`) or the open-loop gait (`false`), switchable at run time.
     pub fn set_closed_loop(&mut self, closed_loop: bool) {
         self.closed_loop_requested = closed_loop;
@@ -147,6 +167,10 @@ impl Controller {
         let limits = self.config.controller;
         let period = self.config.footstep.control_period;
         let mut faults = Faults::NONE;
+        if self.safe_stopping {
+            // No walking request counts until the halt pose.
+            self.walking_requested = false;
+        }
 
         // State estimation.
         let estimate = self.estimator.update(
@@ -242,12 +266,15 @@ impl Controller {
                 step_time,
                 dt,
                 gait_active,
+                safe_stop: self.safe_stopping,
             },
         );
         self.executed_exchange = motion.executed_exchange;
 
         // Mode transitions that depend on this tick's motion.
         self.mode = match self.mode {
+            // A safe stop does not wait for an exchange.
+            Mode::Starting | Mode::Walking if self.safe_stopping => Mode::Stopping,
             Mode::Halt if self.walking_requested => {
                 self.footstep.reset();
                 Mode::Starting
@@ -266,6 +293,9 @@ impl Controller {
             other => other,
         };
         faults.set_if(Faults::FALLEN, self.mode == Mode::Fallen);
+        if matches!(self.mode, Mode::Halt | Mode::Fallen) {
+            self.safe_stopping = false;
+        }
 
         self.telemetry = Telemetry {
             time: self.time_us as f32 * 1.0e-6,

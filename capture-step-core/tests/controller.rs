@@ -123,6 +123,68 @@ fn starts_walks_and_stops_only_at_a_support_exchange() {
 }
 
 #[test]
+fn a_safe_stop_stops_stepping_at_once_and_reaches_the_halt_pose_fast() {
+    let mut rig = Rig::new();
+    rig.controller.safe_stop();
+    rig.tick();
+    // Nothing to stop in Halt.
+    assert!(!rig.controller.safe_stopping());
+    assert_eq!(rig.controller.mode(), Mode::Halt);
+    rig.controller.set_walking(true);
+    rig.controller.set_command(Command::new(0.5, 0.0, 0.0));
+    rig.walk_until(Mode::Walking, 300);
+    for _ in 0..137 {
+        rig.tick();
+    }
+    let phase = rig.controller.telemetry().phase;
+    assert!(
+        phase.abs() > 0.3 && (phase.abs() - core::f32::consts::PI).abs() > 0.3,
+        "the test stops mid-step, not at an exchange: phase {phase}"
+    );
+    assert!(rig.controller.telemetry().command.x > 0.4);
+    rig.controller.safe_stop();
+    assert!(rig.controller.safe_stopping());
+    let before = rig.last;
+    rig.tick();
+    // Stopping on this very tick: no ramp-down of the command, no exchange awaited.
+    assert_eq!(rig.controller.mode(), Mode::Stopping);
+    // A walking request during the safe stop is ignored.
+    rig.controller.set_walking(true);
+    let rate = rig.config.motion.safe_stop_blend_rate;
+    assert_eq!(rate, 10.0);
+    let mut previous = before;
+    let mut ticks = 1;
+    let mut largest_change = 0.0f32;
+    while rig.controller.mode() != Mode::Halt {
+        let t = rig.tick();
+        largest_change = largest_change.max(max_change(&previous, &t));
+        previous = t;
+        ticks += 1;
+        assert_ne!(
+            rig.controller.mode(),
+            Mode::Starting,
+            "restarted at tick {ticks}"
+        );
+        assert!(ticks <= 20, "not halted after {ticks} ticks");
+    }
+    // The blend takes 1/rate = 0.1 s = 10 ticks (the smoothstep of the progress), and the
+    // mode follows on the tick the weight reaches 0.
+    assert!((10..=11).contains(&ticks), "halted after {ticks} ticks");
+    assert_eq!(rig.controller.telemetry().gait_weight, 0.0);
+    // Fast, but no jump: the largest change per 10 ms tick stays below 0.2 rad.
+    assert!(largest_change < 0.2, "{largest_change} rad in one tick");
+    assert!(!rig.controller.safe_stopping());
+    // Standing, the halt pose; a new request walks again.
+    let phase = rig.controller.telemetry().phase;
+    for _ in 0..20 {
+        rig.tick();
+    }
+    assert_eq!(rig.controller.telemetry().phase, phase);
+    rig.controller.set_walking(true);
+    rig.walk_until(Mode::Starting, 2);
+}
+
+#[test]
 fn the_command_respects_the_acceleration_and_norm_limits() {
     let mut rig = Rig::new();
     rig.controller.set_walking(true);

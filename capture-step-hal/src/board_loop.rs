@@ -24,9 +24,9 @@
 //!    wire).
 //!
 //! **Repeated failures**: after [`LoopConfig::safe_stop_after`] consecutive cycles with
-//! a stale leg joint the loop stops walking (`Controller::set_walking(false)`: the core
-//! blends to its halt pose) and latches [`SAFE_STOP`] until
-//! [`BoardLoop::clear_safe_stop`].
+//! a stale leg joint the loop stops walking (`Controller::safe_stop`: the core stops
+//! stepping at once and blends to its halt pose at `motion.safe_stop_blend_rate`) and
+//! latches [`SAFE_STOP`] until [`BoardLoop::clear_safe_stop`].
 //!
 //! Every cycle returns a [`CycleReport`]: the core's `Faults` with the HAL's own bits
 //! (16 and up) merged in, the bus errors as [`BusFault`] (no type parameters: log it as
@@ -218,20 +218,24 @@ pub struct LoopConfig {
     pub retry_window_us: u32,
     /// At most this many single-servo retries per cycle.
     pub max_retries: u8,
-    /// Consecutive cycles with a stale leg joint before walking stops.
+    /// Consecutive cycles with a stale leg joint before walking stops
+    /// (`Controller::safe_stop`). Default 5 (50 ms at 100 Hz): a leg servo that
+    /// freezes mid-step fells the robot if it keeps stepping; on the simulated kid-size
+    /// robot a knee frozen for 0.5 s was survived in 27 of 32 runs stopping after 5
+    /// cycles and 17 of 32 after 50 (`capture-step-sim/README.md`, "Fault injection").
     pub safe_stop_after: u32,
 }
 
 impl LoopConfig {
-    /// 100 Hz, `read`, retries within the first 6 ms (at most 6 transactions), safe stop after 0.5 s
-    /// (50 cycles) of a stale leg joint.
+    /// 100 Hz, `read`, retries within the first 6 ms (at most 6 transactions), safe stop after
+    /// 50 ms (5 cycles) of a stale leg joint.
     pub const fn new(read: ReadMethod) -> Self {
         Self {
             read,
             period_us: 10_000,
             retry_window_us: 6_000,
             max_retries: 6,
-            safe_stop_after: 50,
+            safe_stop_after: 5,
         }
     }
 }
@@ -723,7 +727,7 @@ where
         }
         if self.stale_cycles >= self.config.safe_stop_after && !self.safe_stopped {
             self.safe_stopped = true;
-            self.controller.set_walking(false);
+            self.controller.safe_stop();
             self.counters.safe_stops = self.counters.safe_stops.saturating_add(1);
         }
         if self.safe_stopped {

@@ -56,6 +56,10 @@ fn map(model: Model, paired: bool) -> JointMap {
 }
 
 fn make_loop(clock: &SimClock, model: Model, method: ReadMethod, paired: bool) -> Loop<'_> {
+    make_loop_with(clock, model, paired, LoopConfig::new(method))
+}
+
+fn make_loop_with(clock: &SimClock, model: Model, paired: bool, config: LoopConfig) -> Loop<'_> {
     let map = map(model, paired);
     let mut emu = Emulator::new(clock, model.protocol(), BAUD, false);
     for s in map.servos() {
@@ -66,7 +70,7 @@ fn make_loop(clock: &SimClock, model: Model, method: ReadMethod, paired: bool) -
     bus_config.return_delay_us = 500;
     let bus = Bus::new(emu, NoPin, clock, bus_config);
     let controller = Controller::new(&Config::default()).unwrap();
-    let mut l = BoardLoop::new(bus, EmuImu::new(), map, controller, LoopConfig::new(method));
+    let mut l = BoardLoop::new(bus, EmuImu::new(), map, controller, config);
     l.setup(&SetupConfig::default()).unwrap();
     l
 }
@@ -215,7 +219,12 @@ fn a_silent_servo_makes_only_its_joint_stale_and_recovers() {
         (Model::Mx106P1, ReadMethod::Bulk),
     ] {
         let clock = SimClock::new();
-        let mut l = make_loop(&clock, model, method, false);
+        // Here the retries are under test, not the safe stop: it comes after 50 cycles.
+        let config = LoopConfig {
+            safe_stop_after: 50,
+            ..LoopConfig::new(method)
+        };
+        let mut l = make_loop_with(&clock, model, false, config);
         l.set_walking(true);
         for _ in 0..100 {
             step(&clock, &mut l);
@@ -362,8 +371,8 @@ fn an_imu_failure_falls_back_and_recovers() {
     assert!(clean);
 }
 
-/// A leg servo silent for longer than `safe_stop_after` (50 cycles): walking stops and
-/// stays refused until the latch is cleared.
+/// A leg servo silent for `safe_stop_after` (5 cycles): walking stops at once (the core's
+/// safe stop: `Stopping` on that cycle, the halt pose 0.1 s later) and stays refused until the latch is cleared.
 #[test]
 fn repeated_failures_stop_walking() {
     let clock = SimClock::new();
@@ -374,21 +383,30 @@ fn repeated_failures_stop_walking() {
         walking |= step(&clock, &mut l).mode == Mode::Walking;
     }
     assert!(walking);
+    let after = LoopConfig::new(ReadMethod::Sync).safe_stop_after;
+    assert_eq!(after, 5);
     emu(&mut l).servo_mut(3).unwrap().present = false;
-    for k in 0..49 {
+    for k in 0..after - 1 {
         let r = step(&clock, &mut l);
         assert!(!r.faults.contains(SAFE_STOP), "cycle {k}");
+        assert_eq!(r.mode, Mode::Walking, "cycle {k}");
     }
     let r = step(&clock, &mut l);
     assert!(r.faults.contains(SAFE_STOP));
+    // The safe stop does not wait for a support exchange.
+    assert_eq!(r.mode, Mode::Stopping);
     emu(&mut l).servo_mut(3).unwrap().present = true;
-    let mut halted = false;
-    for _ in 0..300 {
+    let mut halted_after = None;
+    for k in 0..300 {
         let r = step(&clock, &mut l);
         assert!(r.faults.contains(SAFE_STOP));
-        halted |= r.mode == Mode::Halt;
+        if r.mode == Mode::Halt && halted_after.is_none() {
+            halted_after = Some(k + 1);
+        }
     }
-    assert!(halted, "did not reach Halt after the safe stop");
+    // At 10/s the blend takes 10 cycles of 10 ms (and one more to report Halt).
+    let halted_after = halted_after.expect("did not reach Halt after the safe stop");
+    assert!(halted_after <= 12, "Halt after {halted_after} cycles");
     assert!(!l.set_walking(true));
     l.clear_safe_stop();
     assert!(l.set_walking(true));

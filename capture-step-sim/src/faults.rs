@@ -25,8 +25,9 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// The HAL board loop's default safe stop: this many consecutive cycles with a stale
-/// leg joint stop walking (`capture_step_hal::board_loop::LoopConfig::safe_stop_after`).
-pub const HAL_SAFE_STOP_AFTER: u32 = 50;
+/// leg joint stop walking (`capture_step_hal::board_loop::LoopConfig::safe_stop_after`;
+/// `Controller::safe_stop`).
+pub const HAL_SAFE_STOP_AFTER: u32 = 5;
 
 /// One servo at a fraction of its torque.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -91,7 +92,8 @@ pub struct FaultConfig {
     /// Encoder glitches on every joint.
     pub encoder_glitch: Option<EncoderGlitch>,
     /// As the HAL's board loop: this many consecutive ticks with a stale leg joint stop
-    /// walking, latched for the rest of the run (0: never). Default 50, the HAL's.
+    /// walking (`Controller::safe_stop`), latched for the rest of the run (0: never).
+    /// Default 5, the HAL's.
     pub safe_stop_after: u32,
 }
 

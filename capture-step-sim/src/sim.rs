@@ -300,7 +300,7 @@ pub fn run_pushed(
             let limit = robot.faults.safe_stop_after;
             if limit > 0 && stale_leg_ticks >= limit && safe_stop_at.is_none() {
                 safe_stop_at = Some(time);
-                controller.set_walking(false);
+                controller.safe_stop();
             }
             let targets = controller.tick(&input);
             let received = if robot.faults.dropout_holds_goal() {
@@ -558,6 +558,21 @@ fn sole_pose(data: &MjData<Arc<MjModel>>, body: usize, foot_height: f64) -> ([f6
     )
 }
 
+/// A point and its velocity (world, m and m/s) in the horizontal frame with origin
+/// `origin` and x axis at heading `yaw` (rad, counter-clockwise from world x), as
+/// (x, ẋ, y, ẏ).
+fn in_heading_frame(point: [f64; 3], velocity: [f64; 3], origin: [f64; 3], yaw: f64) -> [f64; 4] {
+    let (s, c) = (libm::sin(yaw), libm::cos(yaw));
+    let (dx, dy) = (point[0] - origin[0], point[1] - origin[1]);
+    let (vx, vy) = (velocity[0], velocity[1]);
+    [
+        c * dx + s * dy,
+        c * vx + s * vy,
+        -s * dx + c * dy,
+        -s * vx + c * vy,
+    ]
+}
+
 fn body_pos(data: &MjData<Arc<MjModel>>, body: usize) -> [f64; 3] {
     data.xpos().get(body).copied().unwrap_or([0.0; 3])
 }
@@ -632,14 +647,7 @@ impl GroundTruth {
             dyaw += core::f64::consts::TAU;
         }
         let swing_foot = [c * dx + s * dy, -s * dx + c * dy, dyaw];
-        let (cx, cy) = (com[0] - sp[0], com[1] - sp[1]);
-        let (vx, vy) = (com_velocity[0], com_velocity[1]);
-        let com_in_support = [
-            c * cx + s * cy,
-            c * vx + s * vy,
-            -s * cx + c * cy,
-            -s * vx + c * vy,
-        ];
+        let com_in_support = in_heading_frame(com, com_velocity, sp, syaw);
         TruthState {
             com,
             com_velocity,
@@ -723,5 +731,32 @@ impl Window {
             },
             f64::from(self.exchanges) / span,
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::in_heading_frame;
+
+    #[test]
+    fn a_point_ahead_and_left_of_a_foot_facing_world_y_is_expressed_in_its_heading() {
+        // A foot at (1, 2) facing world +y (yaw π/2): a point 0.3 further along +y is
+        // 0.3 ahead of it; 0.1 along world −x is 0.1 to its left. A velocity along
+        // world +y is forward, along world +x is to its right.
+        let e = in_heading_frame(
+            [0.9, 2.3, 0.5],
+            [0.2, 0.4, 0.0],
+            [1.0, 2.0, 0.0],
+            core::f64::consts::FRAC_PI_2,
+        );
+        let want = [0.3, 0.4, 0.1, -0.2];
+        for (got, want) in e.iter().zip(want) {
+            assert!((got - want).abs() < 1e-12, "{e:?}");
+        }
+        // Heading 0: the world frame, shifted.
+        let e = in_heading_frame([0.9, 2.3, 0.0], [0.2, 0.4, 0.0], [1.0, 2.0, 0.0], 0.0);
+        for (got, want) in e.iter().zip([-0.1, 0.2, 0.3, 0.4]) {
+            assert!((got - want).abs() < 1e-12, "{e:?}");
+        }
     }
 }

@@ -4,7 +4,9 @@
 #![cfg(feature = "mujoco")]
 
 use capture_step_core::{Faults, ImuReading, JointId, Mode};
-use capture_step_sim::faults::{EncoderGlitch, FaultConfig, ServoDropout, WeakServo};
+use capture_step_sim::faults::{
+    EncoderGlitch, FaultConfig, HAL_SAFE_STOP_AFTER, ServoDropout, WeakServo,
+};
 use capture_step_sim::log::LogRow;
 use capture_step_sim::sim::{Scenario, run_robot};
 use capture_step_sim::{Robot, SimError, WalkResult};
@@ -415,7 +417,8 @@ fn dropout(joint: &str, holds_goal: bool) -> FaultConfig {
 /// A 0.5 s dropout of a leg servo while walking in place: exactly those 50 ticks are
 /// stale (and the core flags exactly them), the servo's goal does not move while it is
 /// silent (if it holds its goal), every value stays finite, and the HAL's safe stop
-/// latches at the 50th stale tick and brings the robot to the halt pose.
+/// latches at the 5th stale tick, stops stepping on that tick and brings the robot to the
+/// halt pose without a fall.
 fn check_dropout(faults: FaultConfig, seed: u64) {
     let robot = with(&kid(), faults.clone());
     let (joint, start, ticks) = faults.dropout_joint().expect("a dropout");
@@ -499,14 +502,24 @@ fn check_dropout(faults: FaultConfig, seed: u64) {
             );
         }
     }
-    // The documented safe state: the safe stop latched at the 50th stale tick,
-    // no walking after it, the halt pose at the end, and no fall.
+    // The documented safe state: the safe stop latched at the 5th stale tick (the
+    // HAL's default), stepping stopped on that tick (no wait for an exchange), the
+    // halt pose 0.1 s later and at the end, and no fall.
     let report = result.summary.fault_report;
     assert_eq!(report.dropout_ticks, ticks, "{label}");
     let at = report.safe_stop_at_s.expect("the safe stop latched");
+    let latch = stale[HAL_SAFE_STOP_AFTER as usize - 1];
     assert!(
-        (at - log[stale[49]].time).abs() < 1e-9,
+        (at - log[latch].time).abs() < 1e-9,
         "{label}: latched at {at}"
+    );
+    assert_eq!(log[latch - 1].telemetry.mode, Mode::Walking, "{label}");
+    assert_eq!(log[latch].telemetry.mode, Mode::Stopping, "{label}");
+    assert!(
+        log.iter()
+            .filter(|r| r.time > at + 0.2)
+            .all(|r| r.telemetry.mode == Mode::Halt),
+        "{label}: not halted 0.2 s after the safe stop"
     );
     assert!(
         !result.summary.fell,
@@ -525,9 +538,11 @@ fn check_dropout(faults: FaultConfig, seed: u64) {
 
 #[test]
 fn a_half_second_leg_servo_dropout_ends_in_the_safe_stop_without_a_nan() {
-    // The servo holds its last goal while silent (the default). Not every seed survives
-    // this on the kid-size robot (see the README); seed 1 does.
-    check_dropout(dropout("left_knee", true), 1);
+    // The servo holds its last goal while silent (the default): a knee frozen for 0.5 s.
+    // Measured (README, "Fault injection"): 27 of 32 runs survive; these seeds do.
+    for seed in [1, 2, 3] {
+        check_dropout(dropout("left_knee", true), seed);
+    }
     // Only the replies lost, the goals still arrive.
     for seed in [2, 3] {
         check_dropout(dropout("left_knee", false), seed);

@@ -48,6 +48,12 @@ pub struct MotionConfig {
     pub amplitude_rate_limit: f32,
     /// Halt ↔ gait blend progress per second (1/s, > 0): the blend takes 1/rate s.
     pub gait_blend_rate: f32,
+    /// Gait → halt blend progress per second on a safe stop
+    /// ([`Controller::safe_stop`](crate::Controller::safe_stop); 1/s, > 0): the gait is
+    /// out within 1/rate s. Default 10 (0.1 s): on the simulated kid-size robot, stopping
+    /// 5 cycles into a 0.5 s knee-servo freeze, 27 of 32 runs survived with it and 22 of
+    /// 32 at the ordinary rate 1 (`capture-step-sim/README.md`, "Fault injection").
+    pub safe_stop_blend_rate: f32,
     /// Longest tick period honoured (s, in (0, 1]); a longer `dt` counts as this.
     pub max_tick_period: f32,
     /// Head yaw held while walking (rad, positive = look left).
@@ -86,6 +92,7 @@ impl Default for MotionConfig {
             max_amplitude: 2.0,
             amplitude_rate_limit: 4.0,
             gait_blend_rate: 1.0,
+            safe_stop_blend_rate: 10.0,
             max_tick_period: 0.05,
             head_yaw: 0.0,
             head_pitch: 0.0,
@@ -220,6 +227,12 @@ impl MotionConfig {
         )?;
         // The halt ↔ gait blend takes between 10 ms and 20 s.
         check::range("motion.gait_blend_rate", self.gait_blend_rate, 0.05, 100.0)?;
+        check::range(
+            "motion.safe_stop_blend_rate",
+            self.safe_stop_blend_rate,
+            0.05,
+            100.0,
+        )?;
         check::range("motion.max_tick_period", self.max_tick_period, 1e-3, 1.0)?;
         check::range("motion.head_yaw", self.head_yaw, -PI, PI)?;
         check::range("motion.head_pitch", self.head_pitch, -PI, PI)?;

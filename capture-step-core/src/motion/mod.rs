@@ -174,6 +174,9 @@ pub struct MotionInput {
     pub dt: f32,
     /// True: blend toward the gait; false: blend toward the halt pose.
     pub gait_active: bool,
+    /// True: a safe stop — blend toward the halt pose at
+    /// [`MotionConfig::safe_stop_blend_rate`] whatever `gait_active` says.
+    pub safe_stop: bool,
 }
 
 /// The per-tick output of the Motion Generator.
@@ -294,12 +297,12 @@ impl MotionGenerator {
             cfg.max_tick_period
         };
 
-        self.blend_progress = halt::advance_blend(
-            self.blend_progress,
-            input.gait_active,
-            cfg.gait_blend_rate,
-            dt,
-        );
+        let (gait_active, blend_rate) = if input.safe_stop {
+            (false, cfg.safe_stop_blend_rate)
+        } else {
+            (input.gait_active, cfg.gait_blend_rate)
+        };
+        self.blend_progress = halt::advance_blend(self.blend_progress, gait_active, blend_rate, dt);
         let weight = halt::smoothstep(self.blend_progress);
 
         let target = input.amplitude.sanitized(cfg.max_amplitude);
@@ -362,6 +365,7 @@ mod tests {
             step_time,
             dt: DT,
             gait_active: true,
+            safe_stop: false,
         }
     }
 
@@ -464,6 +468,7 @@ mod tests {
                 &config,
                 &MotionInput {
                     gait_active: false,
+                    safe_stop: false,
                     ..walking(Amplitude::ZERO, 0.0)
                 },
             );
@@ -687,6 +692,7 @@ mod tests {
                 &config,
                 &MotionInput {
                     gait_active: false,
+                    safe_stop: false,
                     ..walking(Amplitude::ZERO, 0.5)
                 },
             )
@@ -717,6 +723,7 @@ mod tests {
                     step_time: step - since,
                     dt: DT,
                     gait_active: active,
+                    safe_stop: false,
                 },
             );
             since = out.time_since_exchange;
@@ -750,6 +757,7 @@ mod tests {
                 step_time: t,
                 dt,
                 gait_active: active,
+                safe_stop: false,
             })
     }
 
@@ -807,6 +815,7 @@ mod tests {
                     step_time: t,
                     dt: DT,
                     gait_active: active,
+                    safe_stop: false,
                 };
                 let out = g.update(&config, &input);
                 for ((j, q), p) in out.joints.iter().zip(prev.0.iter()) {
