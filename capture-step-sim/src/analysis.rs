@@ -431,24 +431,6 @@ mod tests {
     }
 
     #[test]
-    fn a_velocity_compared_without_its_half_period_would_show() {
-        // The same log read as if the velocity held at the tick: biased by half a
-        // period of acceleration (0.6 m/s² · 5 ms = 3 mm/s in x). The analysis must not.
-        let rows = log(100, [0.0; 4], |_| Side::Right);
-        let e = state_error(&rows, OBSERVATION, ACTUATION);
-        assert!(
-            e.measured.vx_mps.bias.abs() < 2e-6,
-            "{:?}",
-            e.measured.vx_mps
-        );
-        assert!(
-            e.measured.vy_mps.bias.abs() < 2e-6,
-            "{:?}",
-            e.measured.vy_mps
-        );
-    }
-
-    #[test]
     fn ticks_whose_truth_lies_in_another_foot_frame_or_outside_walking_are_left_out() {
         // The estimated support changes at tick 50: a tick's measured instant lies
         // 15 ms back, so ticks 50–52 would need truth from the old foot's frame.

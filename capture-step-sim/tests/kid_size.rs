@@ -141,7 +141,7 @@ fn state_estimation_from_encoders_and_imu_agrees_with_the_simulated_physics() {
     // The CoM state the controller measures (joint encoders + IMU, through the sensor
     // model's noise, quantisation and 15 ms delay) against MuJoCo's own whole-body CoM
     // in the same support-foot frame, at the instant the readings describe. Measured
-    // (seed 3, 0.2 forward, 10 s; README "How well the controller knows its state"):
+    // (seed 3, 0.2 forward, 10 s; capture-step-sim/README.md, "How well footstep control knows the CoM state"):
     // x bias −3.9 mm, sd 1.7 mm; y sd 6.7 mm; ẋ sd 0.029, ẏ sd 0.087 m/s.
     let robot = Robot::load(kid_dir()).expect("loads");
     let result = run_walk(kid_dir(), &Scenario::walk([0.2, 0.0, 0.0], 10.0), 3).expect("runs");
@@ -164,4 +164,15 @@ fn state_estimation_from_encoders_and_imu_agrees_with_the_simulated_physics() {
     assert!(m.y_m.bias.abs() < 0.01 && m.y_m.sd < 0.012, "{:?}", m.y_m);
     assert!(m.vx_mps.rms < 0.06, "{:?}", m.vx_mps);
     assert!(m.vy_mps.rms < 0.15, "{:?}", m.vy_mps);
+    // The timing matters: against the truth of the tick itself (no observation delay)
+    // rx's lateral position is further off. (Against the truth 30 ms before the tick
+    // it is closer still — 6.6 against 7.7 mm rms, measured: the lateral estimate lags
+    // beyond the sensor delay, through the attitude filter.)
+    let w = capture_step_sim::analysis::state_error(&result.log, 0.0, 0.0);
+    assert!(
+        w.measured.y_m.rms > m.y_m.rms * 1.1,
+        "{:?} against {:?}",
+        w.measured.y_m,
+        m.y_m
+    );
 }
