@@ -126,8 +126,11 @@ impl Controller {
     /// Asks to walk (`true`) or to stand (`false`). Walking starts from the halt pose
     /// with a blend; stopping waits until the command has ramped to about zero and a
     /// support exchange happens.
+    /// During a [`safe_stop`](Self::safe_stop) the request is ignored.
     pub fn set_walking(&mut self, walking: bool) {
-        self.walking_requested = walking;
+        if !self.safe_stopping {
+            self.walking_requested = walking;
+        }
     }
 
     /// Stops stepping now, for a fault (a servo that stopped answering): unlike
@@ -167,10 +170,6 @@ impl Controller {
         let limits = self.config.controller;
         let period = self.config.footstep.control_period;
         let mut faults = Faults::NONE;
-        if self.safe_stopping {
-            // No walking request counts until the halt pose.
-            self.walking_requested = false;
-        }
 
         // State estimation.
         let estimate = self.estimator.update(

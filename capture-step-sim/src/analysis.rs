@@ -26,7 +26,7 @@ use crate::log::LogRow;
 use capture_step_core::Mode;
 use capture_step_core::Side;
 use capture_step_core::footstep::{FootstepConfig, balance, lipm, reference};
-use capture_step_core::types::{Amplitude, ComState, Command};
+use capture_step_core::types::{Amplitude, Command};
 use serde::Serialize;
 
 /// One step's commanded and realised footstep (support frame of the step, m).
@@ -177,6 +177,13 @@ pub struct ComStateError {
     pub vy_mps: ErrorStats,
 }
 
+impl ComStateError {
+    /// The rms of each component: x, ẋ, y, ẏ.
+    pub fn rms(&self) -> [f64; 4] {
+        [self.x_m.rms, self.vx_mps.rms, self.y_m.rms, self.vy_mps.rms]
+    }
+}
+
 /// How well footstep control knew the CoM state over a run: its three states against
 /// the ground truth of the instant each describes (see [`state_error`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
@@ -264,28 +271,21 @@ pub fn state_error(log: &[LogRow], observation_delay: f64, actuation_delay: f64)
                 }
             }
         }
+        // Each estimate with the truth of the instant it is judged at.
         let estimates = [
-            tm.com_measured,
-            tm.com_filtered,
-            tm.com_predicted,
-            tm.com_measured,
+            (tm.com_measured, &truth[0]),
+            (tm.com_filtered, &truth[0]),
+            (tm.com_predicted, &truth[1]),
+            (tm.com_measured, &truth[1]),
         ];
-        let components = |s: &ComState| {
-            [
-                f64::from(s.x),
-                f64::from(s.vx),
-                f64::from(s.y),
-                f64::from(s.vy),
-            ]
-        };
-        if !complete || !estimates.iter().all(|s| s.is_finite()) {
+        if !complete || !estimates.iter().all(|(s, _)| s.is_finite()) {
             continue;
         }
         samples += 1;
-        for (e, estimate) in estimates.iter().enumerate() {
-            let against = if e >= 2 { &truth[1] } else { &truth[0] };
-            for (c, value) in components(estimate).into_iter().enumerate() {
-                errors[e][c].push(value - against[c]);
+        for (errors, (estimate, against)) in errors.iter_mut().zip(estimates) {
+            let values = [estimate.x, estimate.vx, estimate.y, estimate.vy];
+            for ((list, value), truth) in errors.iter_mut().zip(values).zip(against) {
+                list.push(f64::from(value) - truth);
             }
         }
     }

@@ -237,28 +237,26 @@ fn summarise(
         .iter()
         .map(|r| r.footstep_error.mean_m * r.footstep_error.steps as f64)
         .sum();
-    let pooled = |pick: &dyn Fn(&StateError) -> [f64; 4]| {
+    // The rms over every compared tick of every run.
+    let pooled = |pick: fn(&StateError) -> &ComStateError| {
         let samples: usize = mine.iter().map(|r| r.state_error.samples).sum();
         let mut out = [0.0; 4];
         if samples > 0 {
-            for (c, slot) in out.iter_mut().enumerate() {
-                let square: f64 = mine
-                    .iter()
-                    .map(|r| {
-                        let e = pick(&r.state_error)[c];
-                        r.state_error.samples as f64 * e * e
-                    })
-                    .sum();
-                *slot = libm::sqrt(square / samples as f64);
+            for r in &mine {
+                for (slot, e) in out.iter_mut().zip(pick(&r.state_error).rms()) {
+                    *slot += r.state_error.samples as f64 * e * e;
+                }
+            }
+            for slot in &mut out {
+                *slot = libm::sqrt(*slot / samples as f64);
             }
         }
         out
     };
-    let rms = |e: &ComStateError| [e.x_m.rms, e.vx_mps.rms, e.y_m.rms, e.vy_mps.rms];
     CommandSummary {
-        predicted_state_rms: pooled(&|s| rms(&s.predicted)),
-        measured_state_rms: pooled(&|s| rms(&s.measured)),
-        uncompensated_state_rms: pooled(&|s| rms(&s.measured_uncompensated)),
+        predicted_state_rms: pooled(|s| &s.predicted),
+        measured_state_rms: pooled(|s| &s.measured),
+        uncompensated_state_rms: pooled(|s| &s.measured_uncompensated),
         command,
         closed_loop,
         runs: mine.len(),
