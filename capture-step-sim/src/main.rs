@@ -298,8 +298,9 @@ enum Cmd {
         /// The robot folder (robot.xml, joints.toml, config.toml).
         #[arg(long, default_value = "capture-step-sim/robots/nimbro-op2-class")]
         robot: PathBuf,
-        /// Parameters to tune, `name[:scale]` (TOML paths of the controller config);
-        /// repeat the flag. Default: the halt pose and swing shape (see the README).
+        /// Parameters to tune, `name[:scale[:min:max]]` (TOML paths of the controller
+        /// config; a bounded one stays within [min, max], `name::min:max` keeps the default
+        /// scale); repeat the flag. Default: the halt pose and swing shape (see the README).
         #[arg(long = "param")]
         params: Vec<String>,
         /// Commands to score on, `VX,VY,VYAW;…`.

@@ -6,8 +6,13 @@
 //! [`DEFAULT_PARAMETERS`], the motion generator's halt pose and swing shape. CMA-ES
 //! works in normalised coordinates: parameter i is `start_i + z_i·scale_i`, with the
 //! robot's configured value as `start_i` and `scale_i = max(0.2·|start_i|, 0.01)` unless
-//! given (`name:scale`). A candidate the core's validation rejects scores
-//! [`INVALID_SCORE`].
+//! given (`name:scale`). A parameter may be bounded (`name:scale:min:max`, the scale
+//! may be left empty: `name::min:max`): a candidate outside the box is evaluated at its
+//! projection into it (each value clamped) and its score raised by
+//! [`BOUND_PENALTY`] × Σ ((value − clamped)/scale)², so the search is pulled back inside
+//! and every value it reports lies within the bounds. CMA-ES (`cmaes` 0.2) has no box
+//! constraints of its own; projection plus a quadratic penalty is the usual repair.
+//! A candidate the core's validation rejects scores [`INVALID_SCORE`].
 //!
 //! **Score** (lower is better), the mean over the seeds × commands of
 //! `(1 − t_survived / D) + w_v·‖v − v_ref‖ + w_f·|f − f_ref| / f_ref`: the fraction of
@@ -46,6 +51,10 @@ pub const DEFAULT_PARAMETERS: [&str; 6] = [
 /// The score of a candidate the core's validation rejects.
 pub const INVALID_SCORE: f64 = 10.0;
 
+/// Score added per squared scale unit that a candidate lies outside a parameter's
+/// bounds (see the module docs).
+pub const BOUND_PENALTY: f64 = 1.0;
+
 /// One tuned parameter.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Parameter {
@@ -55,6 +64,23 @@ pub struct Parameter {
     pub start: f64,
     /// One unit of the normalised search coordinate.
     pub scale: f64,
+    /// The values the search may report, `[min, max]` (none: unbounded).
+    pub bounds: Option<[f64; 2]>,
+}
+
+impl Parameter {
+    /// The value at normalised coordinate `z`, projected into the bounds, and the
+    /// distance (in scale units) the projection moved it.
+    pub fn value_at(&self, z: f64) -> (f64, f64) {
+        let raw = self.start + z * self.scale;
+        match self.bounds {
+            Some([lo, hi]) => {
+                let clamped = raw.clamp(lo, hi);
+                (clamped, (raw - clamped).abs() / self.scale)
+            }
+            None => (raw, 0.0),
+        }
+    }
 }
 
 /// What to tune and how.
@@ -176,26 +202,60 @@ pub fn with_parameters(
     Ok(new)
 }
 
-/// Parses `name[:scale]` entries against `config` (the start is the configured value).
+/// Parses `name[:scale[:min:max]]` entries against `config` (the start is the
+/// configured value; an empty scale is the default one).
 pub fn parse_parameters(config: &Config, entries: &[String]) -> Result<Vec<Parameter>, String> {
+    let number = |e: &str, what: &str, s: &str| -> Result<f64, String> {
+        let v: f64 = s
+            .trim()
+            .parse()
+            .map_err(|err| format!("--param `{e}`: {what} `{s}` is not a number: {err}"))?;
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(format!("--param `{e}`: {what} must be finite"))
+        }
+    };
     let mut out: Vec<Parameter> = Vec::new();
     for e in entries {
-        let (name, scale) = match e.split_once(':') {
-            Some((n, s)) => {
-                let s: f64 = s
-                    .trim()
-                    .parse()
-                    .map_err(|err| format!("--param `{e}`: scale `{s}` is not a number: {err}"))?;
-                if !(s.is_finite() && s > 0.0) {
+        let parts: Vec<&str> = e.split(':').collect();
+        let (name, scale, bounds) = match parts.as_slice() {
+            [n] => (n.trim(), None, None),
+            [n, s] => (n.trim(), Some(*s), None),
+            [n, s, lo, hi] => (
+                n.trim(),
+                Some(*s).filter(|s| !s.trim().is_empty()),
+                Some([number(e, "min", lo)?, number(e, "max", hi)?]),
+            ),
+            _ => {
+                return Err(format!(
+                    "--param `{e}`: expected `name`, `name:scale` or `name:scale:min:max`"
+                ));
+            }
+        };
+        let scale = match scale {
+            Some(s) => {
+                let s = number(e, "scale", s)?;
+                if s <= 0.0 {
                     return Err(format!("--param `{e}`: the scale must be positive"));
                 }
-                (n.trim(), Some(s))
+                Some(s)
             }
-            None => (e.trim(), None),
+            None => None,
         };
         let start = get_parameter(config, name).ok_or_else(|| {
             format!("--param `{name}`: not a numeric parameter of capture_step_core::Config")
         })?;
+        if let Some([lo, hi]) = bounds {
+            if lo >= hi {
+                return Err(format!("--param `{e}`: min {lo} must be below max {hi}"));
+            }
+            if !(lo..=hi).contains(&start) {
+                return Err(format!(
+                    "--param `{e}`: the start value {start} (the robot's configuration) lies outside [{lo}, {hi}]"
+                ));
+            }
+        }
         if out.iter().any(|p| p.name == name) {
             return Err(format!("--param `{name}`: given twice"));
         }
@@ -203,6 +263,7 @@ pub fn parse_parameters(config: &Config, entries: &[String]) -> Result<Vec<Param
             name: name.to_string(),
             start,
             scale: scale.unwrap_or((0.2 * start.abs()).max(0.01)),
+            bounds,
         });
     }
     if out.is_empty() {
@@ -233,6 +294,23 @@ pub fn apply_overrides(robot: &Robot, path: &std::path::Path) -> Result<Robot, S
     let mut out = robot.clone();
     out.config = config;
     Ok(out)
+}
+
+/// A CMA-ES point `z` (normalised coordinates) as parameter values, each projected into
+/// its bounds, and the score penalty for lying outside them: [`BOUND_PENALTY`] ×
+/// Σ ((value − projected)/scale)².
+pub fn candidate_values(parameters: &[Parameter], z: &[f64]) -> (Vec<f64>, f64) {
+    let mut outside = 0.0;
+    let values = parameters
+        .iter()
+        .zip(z)
+        .map(|(p, zi)| {
+            let (v, d) = p.value_at(*zi);
+            outside += d * d;
+            v
+        })
+        .collect();
+    (values, BOUND_PENALTY * outside)
 }
 
 /// Scores parameter values on every seed × command (serially: the candidates of a
@@ -313,13 +391,8 @@ pub fn tune(
     }
     let n = settings.parameters.len();
     let starts: Vec<f64> = settings.parameters.iter().map(|p| p.start).collect();
-    let to_values = |z: &DVector<f64>| -> Vec<f64> {
-        settings
-            .parameters
-            .iter()
-            .zip(z.iter())
-            .map(|(p, zi)| p.start + zi * p.scale)
-            .collect()
+    let to_values = |z: &DVector<f64>| -> (Vec<f64>, f64) {
+        candidate_values(&settings.parameters, z.as_slice())
     };
     let evaluations = AtomicU64::new(0);
     let population = settings
@@ -333,10 +406,11 @@ pub fn tune(
     let baseline = pool.install(|| score(robot, settings, &starts));
     bar.inc(1);
     let objective = |z: &DVector<f64>| -> f64 {
-        let c = score(robot, settings, &to_values(z));
+        let (values, penalty) = to_values(z);
+        let c = score(robot, settings, &values);
         evaluations.fetch_add(1, Ordering::Relaxed);
         bar.inc(1);
-        c.score
+        c.score + penalty
     };
     let mut options = CMAESOptions::new(vec![0.0; n], settings.sigma)
         .seed(settings.seed)
@@ -368,8 +442,9 @@ pub fn tune(
     bar.finish_and_clear();
     let best = match termination.overall_best {
         Some(b) if b.value < baseline.score => {
-            // Re-score for the survival count (deterministic: the same value).
-            pool.install(|| score(robot, settings, &to_values(&b.point)))
+            // Re-score for the survival count (deterministic: the same value, less the
+            // bound penalty if the best point lay outside the box).
+            pool.install(|| score(robot, settings, &to_values(&b.point).0))
         }
         _ => baseline.clone(),
     };

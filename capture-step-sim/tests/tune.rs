@@ -7,8 +7,8 @@ mod common;
 use capture_step_sim::Robot;
 use capture_step_sim::survey::thread_pool;
 use capture_step_sim::tune::{
-    TuneSettings, apply_overrides, best_config_toml, get_parameter, parse_parameters, tune,
-    with_parameters,
+    BOUND_PENALTY, Parameter, TuneSettings, apply_overrides, best_config_toml, candidate_values,
+    get_parameter, parse_parameters, tune, with_parameters,
 };
 
 fn settings(robot: &Robot) -> TuneSettings {
@@ -90,4 +90,90 @@ fn bad_parameters_are_errors_naming_them() {
         e.contains("bad.toml") && e.contains("motion.swing_lift_hieght"),
         "{e}"
     );
+}
+
+#[test]
+fn bounds_parse_and_project_candidates_into_the_box() {
+    let robot = Robot::load(common::robot_dir()).expect("loads");
+    let start = get_parameter(&robot.config, "motion.swing_lift_height").expect("numeric");
+    let (lo, hi) = (start - 0.01, start + 0.005);
+    let p = parse_parameters(
+        &robot.config,
+        &[format!("motion.swing_lift_height::{lo}:{hi}")],
+    )
+    .expect("bounded, default scale");
+    assert_eq!(p[0].bounds, Some([lo, hi]));
+    assert_eq!(
+        p[0].scale,
+        (0.2 * start.abs()).max(0.01),
+        "the empty scale is the default"
+    );
+    // Projection and its distance in scale units, by hand: start + z·scale clamped.
+    let q = Parameter {
+        name: "x".into(),
+        start: 0.03,
+        scale: 0.01,
+        bounds: Some([0.02, 0.035]),
+    };
+    let close =
+        |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).abs() < 1e-12 && (a.1 - b.1).abs() < 1e-9;
+    assert!(
+        close(q.value_at(0.2), (0.032, 0.0)),
+        "{:?}",
+        q.value_at(0.2)
+    );
+    assert!(
+        close(q.value_at(1.0), (0.035, 0.5)),
+        "{:?}",
+        q.value_at(1.0)
+    );
+    assert!(
+        close(q.value_at(-2.0), (0.02, 1.0)),
+        "{:?}",
+        q.value_at(-2.0)
+    );
+    let unbounded = Parameter {
+        bounds: None,
+        ..q.clone()
+    };
+    assert!(close(unbounded.value_at(-2.0), (0.01, 0.0)));
+    // What `tune` scores: the projected values, penalised by the squared distance.
+    let (values, penalty) = candidate_values(&[q.clone(), unbounded.clone()], &[1.0, -2.0]);
+    assert_eq!(values.len(), 2);
+    assert!(
+        (values[0] - 0.035).abs() < 1e-12 && (values[1] - 0.01).abs() < 1e-12,
+        "{values:?}"
+    );
+    assert!((penalty - BOUND_PENALTY * 0.25).abs() < 1e-9, "{penalty}");
+    let (_, inside) = candidate_values(&[q], &[0.2]);
+    assert_eq!(inside, 0.0);
+
+    for (entry, needle) in [
+        (
+            format!("motion.swing_lift_height:0.01:{hi}:{lo}"),
+            "must be below",
+        ),
+        (
+            "motion.swing_lift_height:0.01:0.5:0.6".to_string(),
+            "lies outside",
+        ),
+        (
+            "motion.swing_lift_height:0.01:low:0.6".to_string(),
+            "min `low` is not a number",
+        ),
+        (
+            "motion.swing_lift_height:0.01:0.5".to_string(),
+            "name:scale:min:max",
+        ),
+        (
+            "motion.swing_lift_height::0:inf".to_string(),
+            "max must be finite",
+        ),
+    ] {
+        let e = parse_parameters(&robot.config, std::slice::from_ref(&entry)).expect_err(&entry);
+        assert!(
+            e.contains("motion.swing_lift_height") && e.contains(needle),
+            "{entry}: {e}"
+        );
+    }
 }
