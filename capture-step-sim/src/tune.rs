@@ -298,7 +298,7 @@ pub fn apply_overrides(robot: &Robot, path: &std::path::Path) -> Result<Robot, S
 
 /// A CMA-ES point `z` (normalised coordinates) as parameter values, each projected into
 /// its bounds, and the score penalty for lying outside them: [`BOUND_PENALTY`] ×
-/// Σ ((value − projected)/scale)².
+/// Σ ((value − projected)/scale)² ([`INVALID_SCORE`] for a non-finite point).
 pub fn candidate_values(parameters: &[Parameter], z: &[f64]) -> (Vec<f64>, f64) {
     let mut outside = 0.0;
     let values = parameters
@@ -310,7 +310,17 @@ pub fn candidate_values(parameters: &[Parameter], z: &[f64]) -> (Vec<f64>, f64) 
             v
         })
         .collect();
-    (values, BOUND_PENALTY * outside)
+    // A non-finite point (its values fail validation and score INVALID_SCORE) gets a
+    // finite penalty, so the sum CMA-ES sees stays finite.
+    let penalty = BOUND_PENALTY * outside;
+    (
+        values,
+        if penalty.is_finite() {
+            penalty
+        } else {
+            INVALID_SCORE
+        },
+    )
 }
 
 /// Scores parameter values on every seed × command (serially: the candidates of a

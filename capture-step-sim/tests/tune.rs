@@ -7,8 +7,8 @@ mod common;
 use capture_step_sim::Robot;
 use capture_step_sim::survey::thread_pool;
 use capture_step_sim::tune::{
-    BOUND_PENALTY, Parameter, TuneSettings, apply_overrides, best_config_toml, candidate_values,
-    get_parameter, parse_parameters, tune, with_parameters,
+    BOUND_PENALTY, INVALID_SCORE, Parameter, TuneSettings, apply_overrides, best_config_toml,
+    candidate_values, get_parameter, parse_parameters, tune, with_parameters,
 };
 
 fn settings(robot: &Robot) -> TuneSettings {
@@ -145,8 +145,14 @@ fn bounds_parse_and_project_candidates_into_the_box() {
         "{values:?}"
     );
     assert!((penalty - BOUND_PENALTY * 0.25).abs() < 1e-9, "{penalty}");
-    let (_, inside) = candidate_values(&[q], &[0.2]);
+    let (_, inside) = candidate_values(std::slice::from_ref(&q), &[0.2]);
     assert_eq!(inside, 0.0);
+    let (values, penalty) = candidate_values(&[q], &[f64::NAN]);
+    assert!(
+        values[0].is_nan(),
+        "a NaN point stays NaN (validation rejects it)"
+    );
+    assert_eq!(penalty, INVALID_SCORE, "but its penalty is finite");
 
     for (entry, needle) in [
         (
