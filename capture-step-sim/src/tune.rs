@@ -401,9 +401,6 @@ pub fn tune(
     }
     let n = settings.parameters.len();
     let starts: Vec<f64> = settings.parameters.iter().map(|p| p.start).collect();
-    let to_values = |z: &DVector<f64>| -> (Vec<f64>, f64) {
-        candidate_values(&settings.parameters, z.as_slice())
-    };
     let evaluations = AtomicU64::new(0);
     let population = settings
         .population
@@ -416,7 +413,7 @@ pub fn tune(
     let baseline = pool.install(|| score(robot, settings, &starts));
     bar.inc(1);
     let objective = |z: &DVector<f64>| -> f64 {
-        let (values, penalty) = to_values(z);
+        let (values, penalty) = candidate_values(&settings.parameters, z.as_slice());
         let c = score(robot, settings, &values);
         evaluations.fetch_add(1, Ordering::Relaxed);
         bar.inc(1);
@@ -454,7 +451,8 @@ pub fn tune(
         Some(b) if b.value < baseline.score => {
             // Re-score for the survival count (deterministic: the same value, less the
             // bound penalty if the best point lay outside the box).
-            pool.install(|| score(robot, settings, &to_values(&b.point).0))
+            let (values, _) = candidate_values(&settings.parameters, b.point.as_slice());
+            pool.install(|| score(robot, settings, &values))
         }
         _ => baseline.clone(),
     };
