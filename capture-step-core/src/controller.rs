@@ -35,6 +35,7 @@ use crate::estimation::{EstimationInput, StateEstimator};
 use crate::faults::Faults;
 use crate::footstep::{FootstepController, FootstepInput, FootstepOutput};
 use crate::math;
+use crate::motion::ankle_feedback::TrunkTilt;
 use crate::motion::phase::StepRequest;
 use crate::motion::{MotionGenerator, MotionInput};
 use crate::telemetry::Telemetry;
@@ -266,6 +267,10 @@ impl Controller {
                 dt,
                 gait_active,
                 safe_stop: self.safe_stopping,
+                trunk_tilt: (!imu_fault).then_some(TrunkTilt {
+                    roll: estimate.trunk_roll,
+                    pitch: estimate.trunk_pitch,
+                }),
             },
         );
         self.executed_exchange = motion.executed_exchange;

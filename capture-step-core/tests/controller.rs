@@ -642,3 +642,68 @@ fn inconsistent_blocks_are_rejected_with_the_parameter_named() {
     );
     assert!(Controller::new(&base).is_ok());
 }
+
+#[test]
+fn the_ankle_feedback_acts_only_on_a_trusted_imu() {
+    // Twin controllers on one sensor stream: B as configured by default (no ankle
+    // feedback), A with it on and a reference 0.2 rad off the robot's attitude, so that it
+    // always corrects. They differ only in the ankle feedback's foot angles, so while the
+    // IMU is missing A's targets must equal B's, and differ again once it is back.
+    let mut on = Config::default();
+    on.motion.ankle_feedback.proportional_gain = 1.0;
+    on.motion.ankle_feedback.derivative_gain = 0.1;
+    on.motion.ankle_feedback.reference_pitch = -0.2;
+    on.motion.ankle_feedback.deadband = 0.0;
+    let mut a = Controller::new(&on).unwrap();
+    let mut rig = Rig::new();
+    for c in [&mut a, &mut rig.controller] {
+        c.set_walking(true);
+        c.set_command(Command::new(0.3, 0.0, 0.0));
+    }
+    let ankles = [
+        JointId::LeftAnklePitch,
+        JointId::LeftAnkleRoll,
+        JointId::RightAnklePitch,
+        JointId::RightAnkleRoll,
+    ];
+    let step = |rig: &mut Rig, a: &mut Controller, missing: bool| {
+        let mut s = rig.robot.sensors();
+        if missing {
+            s.imu = ImuReading::Missing;
+        }
+        let ta = a.tick(&s);
+        let tb = rig.controller.tick(&s);
+        rig.check_limits(&ta);
+        rig.robot.actuate(&tb);
+        assert_eq!(a.mode(), rig.controller.mode());
+        (ta, tb)
+    };
+    for _ in 0..400 {
+        step(&mut rig, &mut a, false);
+    }
+    assert_eq!(rig.controller.mode(), Mode::Walking);
+    let (ta, tb) = step(&mut rig, &mut a, false);
+    assert!(ankles.iter().any(|&j| ta[j] != tb[j]), "the feedback acts");
+    for j in JointId::ALL {
+        if !ankles.contains(&j) {
+            assert_eq!(ta[j], tb[j], "{j:?}: only the ankles move");
+        }
+    }
+    // Without an IMU the correction returns to zero at `max_correction_rate` (5 rad/s:
+    // 0.05 rad per tick), so within 0.3 / 0.05 = 6 ticks A's targets are B's.
+    let gap = |ta: &JointArray<f32>, tb: &JointArray<f32>| {
+        ankles.iter().fold(0.0f32, |m, &j| m.max((ta[j] - tb[j]).abs()))
+    };
+    let mut last_gap = f32::INFINITY;
+    for i in 0..50 {
+        let (ta, tb) = step(&mut rig, &mut a, true);
+        let g = gap(&ta, &tb);
+        assert!(g <= last_gap, "tick {i}: the gap grew to {g}");
+        if i >= 6 {
+            assert_eq!(ta, tb, "tick {i} without an IMU");
+        }
+        last_gap = g;
+    }
+    let (ta, tb) = step(&mut rig, &mut a, false);
+    assert!(ankles.iter().any(|&j| ta[j] != tb[j]), "acts again");
+}

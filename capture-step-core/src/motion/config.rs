@@ -1,6 +1,7 @@
 //! The Motion Generator's parameters (`motion.*` in a configuration file), paper
 //! symbols for each.
 
+use super::ankle_feedback::AnkleFeedback;
 use super::halt::{HaltPose, InterfaceLimits, Interval, JointLimits};
 use crate::config_error::{ConfigError, check};
 use crate::math::PI;
@@ -66,6 +67,8 @@ pub struct MotionConfig {
     pub soft_limits: InterfaceLimits,
     /// Hard per-joint limits (rad).
     pub joint_limits: JointLimits,
+    /// Ankle feedback of the estimated trunk tilt (off by default; [`super::ankle_feedback`]).
+    pub ankle_feedback: AnkleFeedback,
 }
 
 impl Default for MotionConfig {
@@ -99,6 +102,7 @@ impl Default for MotionConfig {
             halt_pose: HaltPose::default(),
             soft_limits: InterfaceLimits::default(),
             joint_limits: JointLimits::default(),
+            ankle_feedback: AnkleFeedback::default(),
         }
     }
 }
@@ -236,6 +240,7 @@ impl MotionConfig {
         check::range("motion.max_tick_period", self.max_tick_period, 1e-3, 1.0)?;
         check::range("motion.head_yaw", self.head_yaw, -PI, PI)?;
         check::range("motion.head_pitch", self.head_pitch, -PI, PI)?;
+        self.ankle_feedback.validate()?;
 
         let s = &self.soft_limits;
         let big = 2.0 * PI;

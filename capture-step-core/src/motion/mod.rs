@@ -9,12 +9,15 @@
 //! 3. while w > 0 the motion phase μ advances (Eq. 6, [`phase`]); at w = 0 it holds;
 //! 4. the primitives (Eqs. 7–12 and the arm swing, [`primitives`]) give gait offsets in
 //!    interface space at each leg's own phase; targets = halt + w·offsets ([`halt`]);
-//! 5. soft limits in interface space, Eqs. 1–5 ([`leg_interface`]), head hold angles,
+//! 5. with `motion.ankle_feedback` on, both feet's angles move by a PD law on the
+//!    estimated trunk tilt ([`ankle_feedback`]);
+//! 6. soft limits in interface space, Eqs. 1–5 ([`leg_interface`]), head hold angles,
 //!    hard joint limits.
 //!
 //! Cost per tick: one `sin`, at most two `cos` (Eq. 9), two `sin_cos` (Eq. 1), four
 //! `acos` (Eq. 2 for the legs and arms), and about 300 flops.
 
+pub mod ankle_feedback;
 pub(crate) mod config;
 pub mod halt;
 pub mod leg_interface;
@@ -27,6 +30,7 @@ use crate::config_error::{ConfigError, check};
 use crate::joints::{JointArray, JointId, Side};
 use crate::math::{self, PI};
 use crate::types::{Amplitude, Exchange};
+use ankle_feedback::{AnkleFeedbackState, TrunkTilt};
 use leg_interface::{
     ArmInterface, LegInterface, arm_joints_from_interface, leg_joints_from_interface,
 };
@@ -57,7 +61,7 @@ impl MotionConfig {
     pub fn validate(&self) -> Result<(), ConfigError> {
         self.check_parameters()?;
         // Hard limits: finite, ordered, and containing the halt pose and head angles.
-        let halt = unlimited_joint_targets(self, 0.0, &Amplitude::ZERO, 0.0);
+        let halt = unlimited_joint_targets(self, 0.0, &Amplitude::ZERO, 0.0, &TrunkTilt::ZERO);
         let names = JOINT_MIN_NAMES.iter().zip(JOINT_MAX_NAMES.iter());
         for (((min_name, max_name), lo), (hi, q)) in names
             .zip(self.joint_limits.min.0.iter())
@@ -92,11 +96,19 @@ fn unlimited_joint_targets(
     phase: f32,
     amplitude: &Amplitude,
     gait_weight: f32,
+    foot_correction: &TrunkTilt,
 ) -> JointArray<f32> {
     let phase = sanitize_phase(phase);
     let weight = math::clamp(math::finite_or(gait_weight, 0.0), 0.0, 1.0);
     let amplitude = amplitude.sanitized(config.max_amplitude);
     let amplitude_norm = amplitude.inf_norm();
+    // The ankle feedback's correction, bounded and scaled by the gait weight (the halt
+    // pose never moves).
+    let bound = config.ankle_feedback.max_correction;
+    let foot_roll_correction =
+        weight * math::clamp(math::finite_or(foot_correction.roll, 0.0), -bound, bound);
+    let foot_pitch_correction =
+        weight * math::clamp(math::finite_or(foot_correction.pitch, 0.0), -bound, bound);
     let (start, end) = (config.swing_start_phase, config.swing_end_phase);
 
     // Eq. 8; sin(μ_l) = sin(μ ± π) = −sin(μ): one sine for both legs.
@@ -119,8 +131,8 @@ fn unlimited_joint_targets(
             leg_roll: halt::blend(halt_leg.leg_roll, weight, swing.roll),
             leg_pitch: halt::blend(halt_leg.leg_pitch, weight, swing.pitch),
             leg_yaw: halt::blend(halt_leg.leg_yaw, weight, swing.yaw),
-            foot_roll: halt_leg.foot_roll,
-            foot_pitch: halt_leg.foot_pitch,
+            foot_roll: halt_leg.foot_roll + foot_roll_correction,
+            foot_pitch: halt_leg.foot_pitch + foot_pitch_correction,
         };
         let leg = config.soft_limits.limit_leg(side, &leg);
         joints.set_leg(side, leg_joints_from_interface(&leg));
@@ -155,7 +167,23 @@ pub fn joint_targets(
     amplitude: &Amplitude,
     gait_weight: f32,
 ) -> JointArray<f32> {
-    let mut joints = unlimited_joint_targets(config, phase, amplitude, gait_weight);
+    joint_targets_with_foot_correction(config, phase, amplitude, gait_weight, &TrunkTilt::ZERO)
+}
+
+/// [`joint_targets`] with both feet's roll and pitch moved by `foot_correction` (rad;
+/// the ankle feedback's [`ankle_feedback::AnkleFeedback::correction`]) times the gait
+/// weight. Non-finite components count as 0; each is bounded by
+/// `ankle_feedback.max_correction`. The output is finite and within
+/// `config.joint_limits` as for [`joint_targets`].
+pub fn joint_targets_with_foot_correction(
+    config: &MotionConfig,
+    phase: f32,
+    amplitude: &Amplitude,
+    gait_weight: f32,
+    foot_correction: &TrunkTilt,
+) -> JointArray<f32> {
+    let mut joints =
+        unlimited_joint_targets(config, phase, amplitude, gait_weight, foot_correction);
     config.joint_limits.apply(&mut joints);
     joints
 }
@@ -177,6 +205,9 @@ pub struct MotionInput {
     /// True: a safe stop — blend toward the halt pose at
     /// [`MotionConfig::safe_stop_blend_rate`] whatever `gait_active` says.
     pub safe_stop: bool,
+    /// The estimated trunk attitude (rad) for the ankle feedback ([`ankle_feedback`]);
+    /// `None` without a trusted IMU: no correction, and the rate estimate restarts.
+    pub trunk_tilt: Option<TrunkTilt>,
 }
 
 /// The per-tick output of the Motion Generator.
@@ -199,6 +230,9 @@ pub struct MotionOutput {
     pub time_since_exchange: f32,
     /// The amplitude applied this tick (after saturation and the rate limit).
     pub amplitude: Amplitude,
+    /// The ankle feedback's foot-angle correction this tick (rad, before the gait weight;
+    /// zero when it is off or without a trusted attitude).
+    pub foot_correction: TrunkTilt,
     /// The support exchange this tick executed (`crossed_exchange`): the leg that
     /// supports the next half-cycle, age 0 s. Footstep control's clock for the step
     /// (`FootstepInput::executed_exchange`, aged by the time until its next update).
@@ -217,6 +251,7 @@ pub struct MotionGenerator {
     blend_progress: f32,
     amplitude: Amplitude,
     time_since_exchange: f32,
+    ankle_feedback: AnkleFeedbackState,
 }
 
 impl MotionGenerator {
@@ -228,6 +263,7 @@ impl MotionGenerator {
             blend_progress: 0.0,
             amplitude: Amplitude::ZERO,
             time_since_exchange: 0.0,
+            ankle_feedback: AnkleFeedbackState::default(),
         })
     }
 
@@ -237,6 +273,7 @@ impl MotionGenerator {
         self.blend_progress = 0.0;
         self.amplitude = Amplitude::ZERO;
         self.time_since_exchange = 0.0;
+        self.ankle_feedback = AnkleFeedbackState::default();
     }
 
     /// Current motion phase μ (rad).
@@ -328,14 +365,27 @@ impl MotionGenerator {
             };
         }
 
+        let feedback = &cfg.ankle_feedback;
+        let foot_correction = if feedback.is_active() {
+            self.ankle_feedback.step(feedback, input.trunk_tilt, dt)
+        } else {
+            TrunkTilt::ZERO
+        };
         MotionOutput {
-            joints: joint_targets(cfg, self.phase, &self.amplitude, weight),
+            joints: joint_targets_with_foot_correction(
+                cfg,
+                self.phase,
+                &self.amplitude,
+                weight,
+                &foot_correction,
+            ),
             phase: self.phase,
             crossed_exchange,
             gait_weight: weight,
             support_side: support_side(self.phase),
             time_since_exchange: self.time_since_exchange,
             amplitude: self.amplitude,
+            foot_correction,
             executed_exchange: crossed_exchange.then(|| Exchange {
                 support: self.upcoming_support_side(),
                 age: self.time_since_exchange,
@@ -366,6 +416,7 @@ mod tests {
             dt: DT,
             gait_active: true,
             safe_stop: false,
+            trunk_tilt: None,
         }
     }
 
@@ -469,6 +520,7 @@ mod tests {
                 &MotionInput {
                     gait_active: false,
                     safe_stop: false,
+                    trunk_tilt: None,
                     ..walking(Amplitude::ZERO, 0.0)
                 },
             );
@@ -482,6 +534,130 @@ mod tests {
     /// leaves x to the pitch joints), per unit link length.
     fn ankle_forward(q: &crate::joints::LegJoints) -> f32 {
         -(math::sin(q.hip_pitch) + math::sin(q.hip_pitch + q.knee))
+    }
+
+    /// The foot orientation (foot → trunk) of a leg's joint angles, by the testkit's
+    /// independent serial chain.
+    fn foot_in_trunk(
+        q: &crate::joints::LegJoints,
+        leg: capture_step_testkit::poses::Leg,
+    ) -> [[f64; 3]; 3] {
+        use capture_step_testkit::poses::{Geometry, leg_fk};
+        let geometry = Geometry {
+            thigh: 0.33559,
+            shank: 0.33559,
+            hip_width: 0.16,
+            hip_offset: 0.0,
+            foot_height: 0.055,
+            com_offset: (0.0, 0.0),
+        };
+        let angles = [
+            q.hip_yaw,
+            q.hip_roll,
+            q.hip_pitch,
+            q.knee,
+            q.ankle_pitch,
+            q.ankle_roll,
+        ]
+        .map(f64::from);
+        leg_fk(&geometry, leg, &angles).1
+    }
+
+    #[test]
+    fn ankle_feedback_turns_the_trunk_back_about_a_flat_foot() {
+        use capture_step_testkit::poses::{Leg, mul, rx, ry, transpose};
+        // Legs straight down and feet level in the halt pose, so that the Leg Interface is
+        // exact (leg_interface.rs) and the foot's orientation is a plain rotation.
+        let mut config = cfg();
+        config.halt_pose.leg_roll_outward = 0.0;
+        config.halt_pose.foot_roll_outward = 0.0;
+        config.halt_pose.leg_pitch = 0.0;
+        config.halt_pose.foot_pitch = 0.0;
+        let at = |mu: f32, c: TrunkTilt| {
+            joint_targets_with_foot_correction(&config, mu, &Amplitude::ZERO, 1.0, &c)
+        };
+        for mu in [-2.5f32, -0.3, 0.0, 0.8, 2.0] {
+            for (c, expected) in [
+                (
+                    TrunkTilt {
+                        roll: 0.0,
+                        pitch: 0.12,
+                    },
+                    ry(0.12),
+                ),
+                (
+                    TrunkTilt {
+                        roll: -0.07,
+                        pitch: 0.0,
+                    },
+                    rx(-0.07),
+                ),
+            ] {
+                let (plain, corrected) = (at(mu, TrunkTilt::ZERO), at(mu, c));
+                for (side, leg) in [(Side::Left, Leg::Left), (Side::Right, Leg::Right)] {
+                    // The corrected foot is the plain one turned by the correction, in the
+                    // trunk frame: with the foot flat on the ground the trunk then stands
+                    // turned by −c, i.e. a forward lean (c > 0 for e > 0) is pushed back.
+                    let before = foot_in_trunk(&plain.leg(side), leg);
+                    let after = foot_in_trunk(&corrected.leg(side), leg);
+                    let turn = mul(&transpose(&before), &after);
+                    for i in 0..3 {
+                        for j in 0..3 {
+                            assert!(
+                                (turn[i][j] - expected[i][j]).abs() < 2e-5,
+                                "μ {mu}, {side:?}, {c:?}: {turn:?}"
+                            );
+                        }
+                    }
+                }
+            }
+        }
+        // The halt pose (gait weight 0) never moves.
+        let halt = joint_targets(&config, 0.0, &Amplitude::ZERO, 0.0);
+        let c = TrunkTilt {
+            roll: 0.2,
+            pitch: -0.2,
+        };
+        assert_eq!(
+            joint_targets_with_foot_correction(&config, 0.0, &Amplitude::ZERO, 0.0, &c),
+            halt
+        );
+    }
+
+    #[test]
+    fn ankle_feedback_off_ignores_the_tilt_and_on_uses_it() {
+        let off = cfg();
+        let mut on = cfg();
+        on.ankle_feedback.proportional_gain = 1.0;
+        on.ankle_feedback.derivative_gain = 0.1;
+        let lean = Some(TrunkTilt {
+            roll: 0.1,
+            pitch: 0.3,
+        });
+        let run = |config: &MotionConfig, tilt: Option<TrunkTilt>| {
+            let mut generator = MotionGenerator::new(config).unwrap();
+            let mut last = None;
+            for _ in 0..200 {
+                last = Some(generator.update(
+                    config,
+                    &MotionInput {
+                        trunk_tilt: tilt,
+                        ..walking(Amplitude::ZERO, f32::NAN)
+                    },
+                ));
+            }
+            last.unwrap()
+        };
+        // Off (the default): bit-identical whatever the tilt.
+        assert_eq!(run(&off, lean).joints, run(&off, None).joints);
+        assert_eq!(run(&off, lean).foot_correction, TrunkTilt::ZERO);
+        // On: a steady lean (rate 0) gives K_p·(e − band): pitch 1.0·(0.3 − 0.02), roll
+        // 1.0·(0.1 − 0.02); without an attitude nothing.
+        let leaning = run(&on, lean);
+        assert!((leaning.foot_correction.pitch - 0.28).abs() < 1e-6);
+        assert!((leaning.foot_correction.roll - 0.08).abs() < 1e-6);
+        assert_ne!(leaning.joints, run(&on, None).joints);
+        assert_eq!(run(&on, None).joints, run(&off, None).joints);
     }
 
     #[test]
@@ -693,6 +869,7 @@ mod tests {
                 &MotionInput {
                     gait_active: false,
                     safe_stop: false,
+                    trunk_tilt: None,
                     ..walking(Amplitude::ZERO, 0.5)
                 },
             )
@@ -724,6 +901,7 @@ mod tests {
                     dt: DT,
                     gait_active: active,
                     safe_stop: false,
+                    trunk_tilt: None,
                 },
             );
             since = out.time_since_exchange;
@@ -758,6 +936,7 @@ mod tests {
                 dt,
                 gait_active: active,
                 safe_stop: false,
+                trunk_tilt: None,
             })
     }
 
@@ -816,6 +995,7 @@ mod tests {
                     dt: DT,
                     gait_active: active,
                     safe_stop: false,
+                    trunk_tilt: None,
                 };
                 let out = g.update(&config, &input);
                 for ((j, q), p) in out.joints.iter().zip(prev.0.iter()) {
