@@ -692,7 +692,9 @@ fn the_ankle_feedback_acts_only_on_a_trusted_imu() {
     // Without an IMU the correction returns to zero at `max_correction_rate` (5 rad/s:
     // 0.05 rad per tick), so within 0.3 / 0.05 = 6 ticks A's targets are B's.
     let gap = |ta: &JointArray<f32>, tb: &JointArray<f32>| {
-        ankles.iter().fold(0.0f32, |m, &j| m.max((ta[j] - tb[j]).abs()))
+        ankles
+            .iter()
+            .fold(0.0f32, |m, &j| m.max((ta[j] - tb[j]).abs()))
     };
     let mut last_gap = f32::INFINITY;
     for i in 0..50 {

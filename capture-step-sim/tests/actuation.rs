@@ -19,8 +19,9 @@ fn reference_pose_robot(compensate: bool) -> tempfile::TempDir {
         }
         let mut text = text
             .replace("com_offset_x = -0.0354", "com_offset_x = 0.0")
-            .replace("foot_pitch = -0.043", "foot_pitch = 0.0")
-            .replace("leg_pitch = 0.0027", "leg_pitch = 0.0");
+            .replace("foot_pitch = -0.041248742", "foot_pitch = 0.0")
+            .replace("leg_pitch = 0.0049830554", "leg_pitch = 0.0");
+        assert!(text.contains("foot_pitch = 0.0\n") && text.contains("leg_pitch = 0.0\n"));
         if compensate {
             text.push_str("\n[actuation]\ngravity_compensation = true\ntilt_feedback = 1.0\n");
         }

@@ -26,8 +26,8 @@ fn a_missing_log_is_named() {
 
 #[test]
 fn a_log_without_sideways_walking_names_omega() {
-    // Three seconds of the open-loop gait in place: a valid log, too little to fit ω.
-    let mut scenario = Scenario::walk([0.0, 0.0, 0.0], 4.0);
+    // Five seconds of the open-loop gait in place: a valid log, too little to fit ω.
+    let mut scenario = Scenario::walk([0.0, 0.0, 0.0], 6.0);
     scenario.closed_loop = false;
     let result = capture_step_sim::run_walk(common::robot_dir(), &scenario, 1).expect("runs");
     let dir = tempfile::tempdir().expect("temporary folder");
