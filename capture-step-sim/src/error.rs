@@ -95,3 +95,18 @@ impl SimError {
         }
     }
 }
+
+/// `v` finite and within [`lo`, `hi`], or the error `(name, reason)` every run-condition
+/// check reports (`SensorConfig::validate`, `FaultConfig::validate`).
+pub(crate) fn check_range(
+    name: &'static str,
+    v: f64,
+    lo: f64,
+    hi: f64,
+) -> Result<(), (&'static str, String)> {
+    if v.is_finite() && (lo..=hi).contains(&v) {
+        Ok(())
+    } else {
+        Err((name, format!("must lie within [{lo}, {hi}], not {v}")))
+    }
+}

@@ -162,7 +162,7 @@ impl FaultConfig {
     /// Checks every field; the error is `(field, reason)` (the field as a TOML path
     /// inside `[faults]`).
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
-        let range = crate::sensors::check_range;
+        let range = crate::error::check_range;
         range("noise_scale", self.noise_scale, 0.0, 20.0)?;
         if let Some(l) = self.latency {
             range("latency", l, 0.0, 0.5)?;

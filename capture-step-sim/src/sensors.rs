@@ -82,21 +82,6 @@ impl Default for SensorConfig {
     }
 }
 
-/// `v` finite and within [`lo`, `hi`], or the error `(name, reason)` every run-condition
-/// check reports (`SensorConfig::validate`, `FaultConfig::validate`).
-pub(crate) fn check_range(
-    name: &'static str,
-    v: f64,
-    lo: f64,
-    hi: f64,
-) -> Result<(), (&'static str, String)> {
-    if v.is_finite() && (lo..=hi).contains(&v) {
-        Ok(())
-    } else {
-        Err((name, format!("must lie within [{lo}, {hi}], not {v}")))
-    }
-}
-
 impl SensorConfig {
     /// Total loop latency, s.
     pub fn latency(&self) -> f64 {
@@ -105,7 +90,7 @@ impl SensorConfig {
 
     /// Checks every field; the error is `(field, message)`.
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
-        let range = check_range;
+        let range = crate::error::check_range;
         range("observation_delay", self.observation_delay, 0.0, 0.5)?;
         range("actuation_delay", self.actuation_delay, 0.0, 0.5)?;
         range("gyro_noise", self.gyro_noise, 0.0, 1.0)?;
