@@ -206,7 +206,8 @@ pub struct MotionInput {
     /// [`MotionConfig::safe_stop_blend_rate`] whatever `gait_active` says.
     pub safe_stop: bool,
     /// The estimated trunk attitude (rad) for the ankle feedback ([`ankle_feedback`]);
-    /// `None` without a trusted IMU: no correction, and the rate estimate restarts.
+    /// `None` without a trusted IMU: the correction returns to zero at
+    /// `ankle_feedback.max_correction_rate`, and the rate estimate restarts.
     pub trunk_tilt: Option<TrunkTilt>,
 }
 
@@ -231,7 +232,8 @@ pub struct MotionOutput {
     /// The amplitude applied this tick (after saturation and the rate limit).
     pub amplitude: Amplitude,
     /// The ankle feedback's foot-angle correction this tick (rad, before the gait weight;
-    /// zero when it is off or without a trusted attitude).
+    /// zero when it is off; without a trusted attitude it returns to zero at
+    /// `ankle_feedback.max_correction_rate`).
     pub foot_correction: TrunkTilt,
     /// The support exchange this tick executed (`crossed_exchange`): the leg that
     /// supports the next half-cycle, age 0 s. Footstep control's clock for the step
