@@ -10,9 +10,11 @@
 //! open-loop gait falls within seconds whatever its parameters (`capture-step-sim/README.md`,
 //! "Ankle feedback"). A servo P gain cannot be raised without losing the compliance the
 //! framework is built for; feeding the tilt to the foot angles adds restoring torque
-//! only where the trunk leaves its attitude. This is the "support foot tilt" mechanism of
-//! NimbRo's later feedback gait (Allgeuer and Behnke, "Omnidirectional bipedal walking with
-//! direct fused angle feedback mechanisms", Humanoids 2016), reduced to its PD core.
+//! only where the trunk leaves its attitude. Attitude feedback to the foot angles is among
+//! the corrective actions of NimbRo's later feedback gait (Allgeuer and Behnke,
+//! "Omnidirectional bipedal walking with direct fused angle feedback mechanisms",
+//! Humanoids 2016); this is a plain PD law written from that idea, not from their code or
+//! their exact formulation.
 //!
 //! # The law
 //! With e = the estimated tilt minus [`AnkleFeedback::reference_pitch`] /
