@@ -399,10 +399,7 @@ fn limit_norm(command: Command, norm_limit: f32) -> (Command, bool) {
 
 /// Moves `current` toward `target` by at most the acceleration limits times `dt`.
 fn ramp_command(current: Command, target: Command, limits: &ControllerConfig, dt: f32) -> Command {
-    let step = |from: f32, to: f32, rate: f32| {
-        let max = rate * dt;
-        from + math::clamp(to - from, -max, max)
-    };
+    let step = |from: f32, to: f32, rate: f32| math::approach(from, to, rate * dt);
     // The forward limit applies while walking forward (or starting to), the backward
     // limit while walking backward (or starting to).
     let forward = current.x > 0.0 || (current.x == 0.0 && target.x > 0.0);

@@ -100,6 +100,13 @@ pub fn clamp(x: f32, lo: f32, hi: f32) -> f32 {
     }
 }
 
+/// `from` moved toward `to` by at most `max_change` (≥ 0): the slew step of the command
+/// ramp, the amplitude rate limit and the ankle feedback.
+#[inline]
+pub fn approach(from: f32, to: f32, max_change: f32) -> f32 {
+    from + clamp(to - from, -max_change, max_change)
+}
+
 /// `x` if it is finite, otherwise `fallback`.
 #[inline]
 pub fn finite_or(x: f32, fallback: f32) -> f32 {

@@ -168,11 +168,10 @@ impl Amplitude {
         } else {
             0.0
         };
-        let f = |from: f32, to: f32| from + math::clamp(to - from, -m, m);
         Amplitude {
-            x: f(self.x, target.x),
-            y: f(self.y, target.y),
-            yaw: f(self.yaw, target.yaw),
+            x: math::approach(self.x, target.x, m),
+            y: math::approach(self.y, target.y, m),
+            yaw: math::approach(self.yaw, target.yaw, m),
         }
     }
 }

@@ -225,20 +225,17 @@ impl AnkleFeedbackState {
 
     /// One tick of the whole feedback: the rate estimate ([`Self::update`]), the PD
     /// correction ([`AnkleFeedback::correction`]), then at most `max_correction_rate`·dt
-    /// of change from the last correction. Returns the correction to apply (rad).
+    /// of change from the last correction, bounded by ±`max_correction` (again: a step
+    /// from one value within it to another can round past it). Returns the correction to
+    /// apply (rad).
     pub fn step(&mut self, config: &AnkleFeedback, tilt: Option<TrunkTilt>, dt: f32) -> TrunkTilt {
         self.update(tilt, dt, config.rate_time_constant);
         let target = config.correction(tilt, &self.rate);
         let dt = if dt > 0.0 { dt } else { 0.0 };
         let max_step = config.max_correction_rate * dt;
         let bound = config.max_correction;
-        let approach = |from: f32, to: f32| {
-            math::clamp(
-                from + math::clamp(to - from, -max_step, max_step),
-                -bound,
-                bound,
-            )
-        };
+        let approach =
+            |from: f32, to: f32| math::clamp(math::approach(from, to, max_step), -bound, bound);
         self.correction = TrunkTilt {
             roll: approach(self.correction.roll, target.roll),
             pitch: approach(self.correction.pitch, target.pitch),
