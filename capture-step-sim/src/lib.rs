@@ -33,6 +33,7 @@
 #![deny(missing_docs)]
 #![deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+pub mod level_scan;
 pub mod pendulum;
 
 #[cfg(feature = "mujoco")]

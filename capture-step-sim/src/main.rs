@@ -212,6 +212,12 @@ enum Cmd {
         /// Impulse step of the scan, N·s.
         #[arg(long, default_value_t = 0.25)]
         resolution: f64,
+        /// Impulse step of the scan's coarse stage, N·s: a whole multiple of
+        /// --resolution; the fine steps then search between the last passing coarse
+        /// level and the first failing one (= --resolution: every level is scanned).
+        /// Default: the smallest multiple of --resolution that is at least 1 N·s.
+        #[arg(long)]
+        coarse_resolution: Option<f64>,
         /// The scan stops here, N·s.
         #[arg(long, default_value_t = 20.0)]
         max_impulse: f64,
@@ -782,6 +788,7 @@ fn run(cli: Cli) -> Result<(), SimError> {
             phases,
             duration,
             resolution,
+            coarse_resolution,
             max_impulse,
             after,
             observe,
@@ -802,6 +809,8 @@ fn run(cli: Cli) -> Result<(), SimError> {
                 phases,
                 duration,
                 resolution,
+                coarse_resolution: coarse_resolution
+                    .unwrap_or_else(|| resolution * libm::ceil(1.0 / resolution).max(1.0)),
                 max_impulse,
                 after,
                 observe,

@@ -24,6 +24,7 @@
 //!   start; a run that falls, or has no such second left in the window, did not recover.
 
 use crate::error::SimError;
+use crate::level_scan::LevelScan;
 use crate::log::LogRow;
 pub use crate::pulse::{AppliedPush, CoM, OBSERVE, PHASE_WAIT, Push, Trigger, parse_direction};
 use crate::robot::Robot;
@@ -256,6 +257,9 @@ pub struct SweepSettings {
     pub duration: f64,
     /// Impulse step of the search, N·s.
     pub resolution: f64,
+    /// Impulse step of the search's coarse stage, N·s: a whole multiple of
+    /// `resolution` (equal to it: every level up to the first failing one is scanned).
+    pub coarse_resolution: f64,
     /// The search stops here, N·s.
     pub max_impulse: f64,
     /// Pushes only after this time, s (the gait's start-up).
@@ -335,6 +339,17 @@ fn check_settings(s: &SweepSettings) -> Result<(), SimError> {
     if !(s.resolution.is_finite() && s.resolution > 0.0) {
         return bad(format!("--resolution = {}: must be positive", s.resolution));
     }
+    let coarse_steps = s.coarse_resolution / s.resolution;
+    if !(s.coarse_resolution.is_finite()
+        && s.coarse_resolution <= 1000.0
+        && coarse_steps >= 1.0 - 1e-9
+        && (coarse_steps - libm::round(coarse_steps)).abs() < 1e-6)
+    {
+        return bad(format!(
+            "--coarse-resolution = {}: must be a whole multiple of --resolution = {} within [--resolution, 1000] N·s",
+            s.coarse_resolution, s.resolution
+        ));
+    }
     if !(s.max_impulse.is_finite() && s.max_impulse >= s.resolution && s.max_impulse <= 1000.0) {
         return bad(format!(
             "--max-impulse = {}: must lie within [--resolution, 1000] N·s",
@@ -360,12 +375,15 @@ fn check_settings(s: &SweepSettings) -> Result<(), SimError> {
     .validate()
 }
 
-/// The sweep: per direction and loop mode, impulses `resolution, 2·resolution, …` are
-/// scanned upwards at every phase until a level fails (fewer than `threshold` of the
-/// counted phases survive) or `max_impulse` is reached; the threshold is the last level
-/// before the first failing one (survival need not be monotonic in the impulse, so this
-/// is the largest impulse *below which every scanned level passed*; the levels are all
-/// reported). A phase whose undisturbed run (impulse 0, same seed) falls within the
+/// The sweep: per direction and loop mode, impulses are scanned on the grid
+/// `resolution, 2·resolution, …, max_impulse` at every phase, first upwards in steps of
+/// `coarse_resolution` until a level fails (fewer than `threshold` of the counted phases
+/// survive), then in `resolution` steps from the last passing coarse level until one
+/// fails ([`LevelScan`]; with `coarse_resolution = resolution` that is every level up to
+/// the first failing one). Survival need not be monotonic in the impulse, so the
+/// threshold is the largest impulse *below which every scanned level passed*, and the
+/// level above it was scanned and failed; every scanned level is reported, in impulse
+/// order. A phase whose undisturbed run (impulse 0, same seed) falls within the
 /// window is not counted at any level. The undisturbed run of each phase and mode pauses
 /// at its trigger ([`PausedPush`]); every level and direction of it continues a copy
 /// from there, bit-identical to a [`push_run`] from t = 0, so the walk to the trigger is
@@ -393,8 +411,11 @@ pub fn sweep(
         observe: settings.observe,
     };
     let levels = libm::floor(settings.max_impulse / settings.resolution + 1e-9) as u64;
+    let coarse_step = libm::round(settings.coarse_resolution / settings.resolution) as u64;
+    let fresh_scan = LevelScan::new(coarse_step, levels);
+    let planned = fresh_scan.max_levels();
     let bar = progress_bar(
-        (2 * n as u64) * (1 + 4 * levels),
+        (2 * n as u64) * (1 + 4 * planned),
         show_progress,
         "push sweep",
     );
@@ -451,66 +472,70 @@ pub fn sweep(
         }
     };
     let (base_open, base_closed) = (baseline(false), baseline(true));
-    // Curves: index = direction * 2 + closed.
+    // Curves: index = direction * 2 + closed; each scans its own levels
+    // ([`LevelScan`]), and the runs of every curve's next level go in parallel together.
     let mut curves: Vec<SweepCurve> = (0..8)
         .map(|_| SweepCurve {
             threshold_ns: None,
             levels: Vec::new(),
         })
         .collect();
-    let mut active: Vec<bool> = vec![true; 8];
+    let mut scans: Vec<LevelScan> = vec![fresh_scan; 8];
     let mut runs = base_jobs.len();
-    for level in 1..=levels {
-        let impulse = level as f64 * settings.resolution;
+    let counted_phases = |closed: bool| -> Vec<usize> {
+        let b = if closed { &base_closed } else { &base_open };
+        (0..n).filter(|k| b.per_phase[*k]).collect()
+    };
+    for (ci, scan) in scans.iter_mut().enumerate() {
+        if counted_phases(ci % 2 == 1).is_empty() {
+            // No phase to count (every undisturbed run fell): no level, no threshold.
+            *scan = LevelScan::new(1, 0);
+            bar.inc(n as u64 * planned);
+        }
+    }
+    loop {
         let mut jobs = Vec::new();
         let mut owners = Vec::new();
-        for (ci, on) in active.iter().enumerate() {
-            if !on {
-                continue;
-            }
+        for (ci, scan) in scans.iter().enumerate() {
+            let Some(level) = scan.next() else { continue };
             let (dir, closed) = (DIRECTIONS[ci / 2].1, ci % 2 == 1);
-            let b = if closed { &base_closed } else { &base_open };
-            for k in (0..n).filter(|k| b.per_phase[*k]) {
+            let impulse = level as f64 * settings.resolution;
+            for k in counted_phases(closed) {
                 jobs.push((closed, dir, impulse, k));
                 owners.push(ci);
             }
         }
-        if active.iter().all(|a| !a) {
+        if jobs.is_empty() {
             break;
         }
         let ok = run_jobs(&jobs)?;
         runs += jobs.len();
-        for (ci, on) in active.iter_mut().enumerate() {
-            if !*on {
-                continue;
-            }
+        for (ci, scan) in scans.iter_mut().enumerate() {
+            let Some(level) = scan.next() else { continue };
             let counted = owners.iter().filter(|o| **o == ci).count();
             let survived = owners
                 .iter()
                 .zip(&ok)
                 .filter(|(o, s)| **o == ci && **s)
                 .count();
-            if counted == 0 {
-                // No phase to count (every undisturbed run fell): no level, no threshold.
-                *on = false;
-                bar.inc(n as u64 * (levels - level + 1));
-                continue;
-            }
             let fraction = survived as f64 / counted as f64;
-            let curve = &mut curves[ci];
-            curve.levels.push(SweepLevel {
-                impulse_ns: impulse,
+            curves[ci].levels.push(SweepLevel {
+                impulse_ns: level as f64 * settings.resolution,
                 counted,
                 survived,
                 fraction,
             });
-            if fraction >= settings.threshold - 1e-12 {
-                curve.threshold_ns = Some(impulse);
-            } else {
-                curve.threshold_ns.get_or_insert(0.0);
-                *on = false;
-                // The skipped levels of this curve will not run.
-                bar.inc(n as u64 * (levels - level));
+            // The uncounted phases of this level do not run.
+            bar.inc((n - counted) as u64);
+            scan.record(fraction >= settings.threshold - 1e-12);
+            if scan.next().is_none() {
+                let curve = &mut curves[ci];
+                curve.threshold_ns = Some(scan.threshold() as f64 * settings.resolution);
+                curve
+                    .levels
+                    .sort_by(|a, b| a.impulse_ns.total_cmp(&b.impulse_ns));
+                // The levels this curve did not need will not run.
+                bar.inc(n as u64 * planned.saturating_sub(curve.levels.len() as u64));
             }
         }
     }
@@ -771,6 +796,7 @@ pub fn sweep_summary(robot: &str, s: &Sweep, provenance: &Provenance) -> serde_j
             "phases": st.phases,
             "duration_s": st.duration,
             "resolution_ns": st.resolution,
+            "coarse_resolution_ns": st.coarse_resolution,
             "max_impulse_ns": st.max_impulse,
             "after_s": st.after,
             "observe_s": st.observe,
@@ -778,7 +804,7 @@ pub fn sweep_summary(robot: &str, s: &Sweep, provenance: &Provenance) -> serde_j
             "parameters": provenance,
             "faults": s.faults,
             "survival_threshold": st.threshold,
-            "search": "upward scan in resolution steps; the threshold is the last level before the first failing one (0: the first failed)",
+            "search": "upward scan in coarse_resolution steps until a level fails, then in resolution steps from the last passing coarse level until one fails; the threshold is the largest level below which every scanned level passed (0: the first scanned failed)",
             "counting": "a phase whose undisturbed run (impulse 0, same seed) falls within the window is counted at no level; null: no phase counted",
             "undisturbed_survived": {
                 "open_loop": s.baseline_open_loop.survived,

@@ -191,6 +191,7 @@ fn tiny_sweep() -> SweepSettings {
         phases: 2,
         duration: 0.1,
         resolution: 1.5,
+        coarse_resolution: 1.5,
         max_impulse: 3.0,
         after: 3.0,
         observe: 1.0,
@@ -249,18 +250,22 @@ fn a_sweep_is_the_same_on_one_and_two_threads_and_its_json_has_exactly_the_keys(
     assert_eq!(one.curves.len(), 4);
 }
 
-/// The sweep's bookkeeping against brute force: every level of every curve recounted
-/// with `push_run` from t = 0 at the documented phases −π + 2πk/N (a phase counts when
-/// its undisturbed run got the push and did not fall), and each threshold re-derived as
-/// the last level before the first one below the survival fraction.
+/// The sweep's bookkeeping against brute force: every scanned level of every curve
+/// recounted with `push_run` from t = 0 at the documented phases −π + 2πk/N (a phase
+/// counts when its undisturbed run got the push and did not fall), and each threshold
+/// checked for what the docs promise of the coarse-then-fine scan: every scanned level
+/// at or below it passed, every coarse level at or below it was scanned, and the level
+/// just above it was scanned and failed (or it is the top of the grid).
 #[test]
 fn a_sweep_recounts_with_plain_push_runs() {
     let robot = robot();
-    // Levels 3, 6, 9 N·s with a 2.5 s window: on the shipped robot some levels pass,
-    // some fail, some phases survive and others not, and the two modes differ (front:
-    // the open loop passes 3 N·s, capture steps fail it).
+    // Fine levels 1.5 … 9 N·s, coarse 3, 6, 9, with a 2.5 s window: on the shipped robot
+    // some levels pass, some fail, some phases survive and others not, the two modes
+    // differ (front: the open loop passes 3 N·s, capture steps fail it), and a fine
+    // level between coarse ones is scanned.
     let settings = SweepSettings {
-        resolution: 3.0,
+        resolution: 1.5,
+        coarse_resolution: 3.0,
         max_impulse: 9.0,
         observe: 2.5,
         ..tiny_sweep()
@@ -288,7 +293,9 @@ fn a_sweep_recounts_with_plain_push_runs() {
         .expect("runs");
         o.applied.is_some() && !o.fell
     };
-    let mut levels_checked = 0;
+    let grid: Vec<f64> = (1..=6).map(|i| i as f64 * 1.5).collect();
+    let coarse = |impulse: f64| ((impulse / 3.0).round() * 3.0 - impulse).abs() < 1e-9;
+    let (mut levels_checked, mut fine_levels) = (0, 0);
     for (closed, baseline) in [
         (false, &result.baseline_open_loop),
         (true, &result.baseline_capture_step),
@@ -299,11 +306,17 @@ fn a_sweep_recounts_with_plain_push_runs() {
         for (d, (name, open, capture)) in result.curves.iter().enumerate() {
             let direction = [0.0, 180.0, 90.0, 270.0][d];
             let curve = if closed { capture } else { open };
+            if counted.is_empty() {
+                assert!(curve.levels.is_empty() && curve.threshold_ns.is_none());
+                continue;
+            }
             let mut passed = Vec::new();
-            for (i, level) in curve.levels.iter().enumerate() {
-                // Levels resolution, 2·resolution, … in order.
-                let impulse = (i + 1) as f64 * settings.resolution;
-                assert!((level.impulse_ns - impulse).abs() < 1e-9, "{level:?}");
+            for level in &curve.levels {
+                let impulse = level.impulse_ns;
+                assert!(
+                    grid.iter().any(|g| (g - impulse).abs() < 1e-9),
+                    "{name}: {impulse} off the grid"
+                );
                 let survived = counted
                     .iter()
                     .filter(|&&k| survives(closed, direction, impulse, k))
@@ -314,29 +327,48 @@ fn a_sweep_recounts_with_plain_push_runs() {
                     "{name}, closed {closed}, {impulse} N·s"
                 );
                 levels_checked += 1;
-                passed.push(survived as f64 >= settings.threshold * counted.len() as f64 - 1e-9);
+                fine_levels += usize::from(!coarse(impulse));
+                passed.push((
+                    impulse,
+                    survived as f64 >= settings.threshold * counted.len() as f64 - 1e-9,
+                ));
             }
-            // The scan stops at the first failing level, or at the maximum impulse.
-            let first_fail = passed.iter().position(|p| !p);
-            let max_levels = (settings.max_impulse / settings.resolution + 1e-9) as usize;
-            match first_fail {
-                Some(i) => assert_eq!(i + 1, passed.len(), "{name}: levels after a failing one"),
-                None if !counted.is_empty() => assert_eq!(passed.len(), max_levels, "{name}"),
-                None => {}
+            assert!(
+                passed.windows(2).all(|w| w[0].0 < w[1].0),
+                "{name}: levels not in impulse order, or repeated"
+            );
+            let threshold = curve.threshold_ns.expect("phases were counted");
+            for (impulse, ok) in &passed {
+                if *impulse <= threshold + 1e-9 {
+                    assert!(
+                        ok,
+                        "{name}, closed {closed}: {impulse} ≤ {threshold} failed"
+                    );
+                }
             }
-            let threshold = if counted.is_empty() {
-                None
-            } else {
-                Some(match first_fail {
-                    Some(0) => 0.0,
-                    Some(i) => i as f64 * settings.resolution,
-                    None => passed.len() as f64 * settings.resolution,
-                })
-            };
-            assert_eq!(curve.threshold_ns, threshold, "{name}, closed {closed}");
+            for c in grid
+                .iter()
+                .filter(|g| coarse(**g) && **g <= threshold + 1e-9)
+            {
+                assert!(
+                    passed.iter().any(|(i, _)| (i - c).abs() < 1e-9),
+                    "{name}, closed {closed}: coarse level {c} not scanned"
+                );
+            }
+            let above = threshold + settings.resolution;
+            if above <= settings.max_impulse + 1e-9 {
+                let scanned = passed.iter().find(|(i, _)| (i - above).abs() < 1e-9);
+                assert_eq!(
+                    scanned.map(|(_, ok)| *ok),
+                    Some(false),
+                    "{name}, closed {closed}: {above} above the threshold {threshold}"
+                );
+            }
         }
     }
     assert!(levels_checked >= 12, "{levels_checked} levels");
+    // The fine stage ran: some level between coarse ones was scanned.
+    assert!(fine_levels >= 1, "no fine level scanned");
     // Not a vacuous comparison: the modes' front thresholds differ.
     let (_, open, capture) = &result.curves[0];
     assert_ne!(open.threshold_ns, capture.threshold_ns);

@@ -272,6 +272,10 @@ fn bad_input_is_a_clear_error_naming_the_flag() {
             "--resolution",
         ),
         (
+            vec!["sweep", "--robot", &r, "--coarse-resolution", "0.3"],
+            "--coarse-resolution",
+        ),
+        (
             vec!["sweep", "--robot", &r, "--command", "0,3,0"],
             "--command",
         ),
