@@ -356,6 +356,12 @@ fn check_settings(s: &SweepSettings) -> Result<(), SimError> {
             s.max_impulse
         ));
     }
+    if s.max_impulse / s.resolution > 10_000.0 {
+        return bad(format!(
+            "--resolution = {}: more than 10,000 levels up to --max-impulse = {} N·s",
+            s.resolution, s.max_impulse
+        ));
+    }
     if !(s.threshold.is_finite() && s.threshold > 0.0 && s.threshold <= 1.0) {
         return bad(format!(
             "threshold = {}: must lie within (0, 1]",

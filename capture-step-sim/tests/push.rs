@@ -430,12 +430,23 @@ fn bad_push_settings_are_errors_naming_the_field() {
             .to_string();
         assert!(e.contains(field), "{field}: {e}");
     }
-    let mut s = tiny_sweep();
-    s.phases = 0;
-    let e = sweep(&robot, &s, &thread_pool(1).expect("pool"), false)
-        .expect_err("an error")
-        .to_string();
-    assert!(e.contains("--phases"), "{e}");
+    type Spoil = fn(&mut SweepSettings);
+    let bad_sweeps: [(Spoil, &str); 6] = [
+        (|s| s.phases = 0, "--phases"),
+        (|s| s.coarse_resolution = 2.0, "--coarse-resolution"),
+        (|s| s.coarse_resolution = 0.75, "--coarse-resolution"),
+        (|s| s.coarse_resolution = f64::NAN, "--coarse-resolution"),
+        (|s| s.resolution = 1e-4, "10,000 levels"),
+        (|s| s.max_impulse = f64::INFINITY, "--max-impulse"),
+    ];
+    for (spoil, field) in bad_sweeps {
+        let mut s = tiny_sweep();
+        spoil(&mut s);
+        let e = sweep(&robot, &s, &thread_pool(1).expect("pool"), false)
+            .expect_err("an error")
+            .to_string();
+        assert!(e.contains(field), "{field}: {e}");
+    }
 }
 
 #[test]
