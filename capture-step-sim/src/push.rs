@@ -488,12 +488,11 @@ pub fn sweep(
         .collect();
     let mut scans: Vec<LevelScan> = vec![fresh_scan; 8];
     let mut runs = base_jobs.len();
-    let counted_phases = |closed: bool| -> Vec<usize> {
-        let b = if closed { &base_closed } else { &base_open };
-        (0..n).filter(|k| b.per_phase[*k]).collect()
-    };
+    // The phases counted per loop mode (index: closed).
+    let counted_phases: [Vec<usize>; 2] =
+        [&base_open, &base_closed].map(|b| (0..n).filter(|k| b.per_phase[*k]).collect());
     for (ci, scan) in scans.iter_mut().enumerate() {
-        if counted_phases(ci % 2 == 1).is_empty() {
+        if counted_phases[ci % 2].is_empty() {
             // No phase to count (every undisturbed run fell): no level, no threshold.
             *scan = LevelScan::new(1, 0);
             bar.inc(n as u64 * planned);
@@ -506,7 +505,7 @@ pub fn sweep(
             let Some(level) = scan.next() else { continue };
             let (dir, closed) = (DIRECTIONS[ci / 2].1, ci % 2 == 1);
             let impulse = level as f64 * settings.resolution;
-            for k in counted_phases(closed) {
+            for &k in &counted_phases[usize::from(closed)] {
                 jobs.push((closed, dir, impulse, k));
                 owners.push(ci);
             }
