@@ -117,9 +117,46 @@ impl LevelScan {
     }
 }
 
+/// The impulse of scan level `level` on a grid of `resolution` N·s: `level·resolution`
+/// rounded to 1e-9 N·s, so that a decimal grid gives decimal impulses (level 3 of 0.1 is
+/// 0.3, not 0.30000000000000004) in the pushes, the JSON and the plots. The rounding
+/// moves an impulse by at most 5e-10 N·s.
+pub fn level_impulse(level: u64, resolution: f64) -> f64 {
+    libm::round(level as f64 * resolution * 1e9) / 1e9
+}
+
 #[cfg(test)]
 mod tests {
-    use super::LevelScan;
+    use super::{LevelScan, level_impulse};
+
+    /// Decimal grids give decimal impulses: `level_impulse` printed equals the decimal
+    /// product computed in integers, and it lies within 5e-10 N·s of `level·resolution`.
+    #[test]
+    fn a_decimal_grid_gives_decimal_impulses() {
+        // (mantissa, decimals): 0.1, 0.25, 0.05, 0.3, 0.125, 1.5 N·s.
+        for (mantissa, decimals) in [(1u64, 1u32), (25, 2), (5, 2), (3, 1), (125, 3), (15, 1)] {
+            let scale = 10u64.pow(decimals);
+            let resolution = mantissa as f64 / scale as f64;
+            for level in 1..=10_000u64 {
+                let product = level * mantissa;
+                let fraction = format!("{:0width$}", product % scale, width = decimals as usize);
+                let fraction = fraction.trim_end_matches('0');
+                let expected = if fraction.is_empty() {
+                    format!("{}", product / scale)
+                } else {
+                    format!("{}.{}", product / scale, fraction)
+                };
+                let impulse = level_impulse(level, resolution);
+                assert_eq!(
+                    format!("{impulse}"),
+                    expected,
+                    "level {level} of {resolution}"
+                );
+                assert!((impulse - level as f64 * resolution).abs() <= 5e-10);
+            }
+        }
+        assert_eq!(level_impulse(0, 0.25), 0.0);
+    }
 
     /// Runs a scan against a pass/fail table (`table[i - 1]`: level i passes).
     fn scan(coarse_step: u64, table: &[bool]) -> (Vec<u64>, u64, LevelScan) {

@@ -24,7 +24,7 @@
 //!   start; a run that falls, or has no such second left in the window, did not recover.
 
 use crate::error::SimError;
-use crate::level_scan::LevelScan;
+use crate::level_scan::{LevelScan, level_impulse};
 use crate::log::LogRow;
 pub use crate::pulse::{AppliedPush, CoM, OBSERVE, PHASE_WAIT, Push, Trigger, parse_direction};
 use crate::robot::Robot;
@@ -283,6 +283,9 @@ pub struct SweepLevel {
     pub survived: usize,
     /// survived / counted.
     pub fraction: f64,
+    /// Per phase k (the phase −π + 2πk/N, k = 0…N−1): `true` survived the push, `false`
+    /// fell within the window, `None` not counted (its undisturbed run fell).
+    pub per_phase: Vec<Option<bool>>,
 }
 
 /// One direction × loop mode of a sweep.
@@ -504,7 +507,7 @@ pub fn sweep(
         for (ci, scan) in scans.iter().enumerate() {
             let Some(level) = scan.next() else { continue };
             let (dir, closed) = (DIRECTIONS[ci / 2].1, ci % 2 == 1);
-            let impulse = level as f64 * settings.resolution;
+            let impulse = level_impulse(level, settings.resolution);
             for &k in &counted_phases[usize::from(closed)] {
                 jobs.push((closed, dir, impulse, k));
                 owners.push(ci);
@@ -524,18 +527,25 @@ pub fn sweep(
                 .filter(|(o, s)| **o == ci && **s)
                 .count();
             let fraction = survived as f64 / counted as f64;
+            let mut per_phase = vec![None; n];
+            for ((o, job), ok) in owners.iter().zip(&jobs).zip(&ok) {
+                if *o == ci {
+                    per_phase[job.3] = Some(*ok);
+                }
+            }
             curves[ci].levels.push(SweepLevel {
-                impulse_ns: level as f64 * settings.resolution,
+                impulse_ns: level_impulse(level, settings.resolution),
                 counted,
                 survived,
                 fraction,
+                per_phase,
             });
             // The uncounted phases of this level do not run.
             bar.inc((n - counted) as u64);
             scan.record(fraction >= settings.threshold - 1e-12);
             if scan.next().is_none() {
                 let curve = &mut curves[ci];
-                curve.threshold_ns = Some(scan.threshold() as f64 * settings.resolution);
+                curve.threshold_ns = Some(level_impulse(scan.threshold(), settings.resolution));
                 curve
                     .levels
                     .sort_by(|a, b| a.impulse_ns.total_cmp(&b.impulse_ns));

@@ -317,10 +317,19 @@ fn a_sweep_recounts_with_plain_push_runs() {
                     grid.iter().any(|g| (g - impulse).abs() < 1e-9),
                     "{name}: {impulse} off the grid"
                 );
-                let survived = counted
-                    .iter()
-                    .filter(|&&k| survives(closed, direction, impulse, k))
-                    .count();
+                // Every phase's outcome, recounted from t = 0 (None: not counted).
+                let per_phase: Vec<Option<bool>> = (0..n)
+                    .map(|k| {
+                        counted
+                            .contains(&k)
+                            .then(|| survives(closed, direction, impulse, k))
+                    })
+                    .collect();
+                assert_eq!(
+                    level.per_phase, per_phase,
+                    "{name}, closed {closed}, {impulse} N·s: per phase"
+                );
+                let survived = per_phase.iter().filter(|o| **o == Some(true)).count();
                 assert_eq!(
                     (level.counted, level.survived),
                     (counted.len(), survived),
