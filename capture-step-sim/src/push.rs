@@ -520,19 +520,15 @@ pub fn sweep(
         runs += jobs.len();
         for (ci, scan) in scans.iter_mut().enumerate() {
             let Some(level) = scan.next() else { continue };
-            let counted = owners.iter().filter(|o| **o == ci).count();
-            let survived = owners
-                .iter()
-                .zip(&ok)
-                .filter(|(o, s)| **o == ci && **s)
-                .count();
-            let fraction = survived as f64 / counted as f64;
             let mut per_phase = vec![None; n];
             for ((o, job), ok) in owners.iter().zip(&jobs).zip(&ok) {
                 if *o == ci {
                     per_phase[job.3] = Some(*ok);
                 }
             }
+            let counted = per_phase.iter().flatten().count();
+            let survived = per_phase.iter().flatten().filter(|s| **s).count();
+            let fraction = survived as f64 / counted as f64;
             curves[ci].levels.push(SweepLevel {
                 impulse_ns: level_impulse(level, settings.resolution),
                 counted,
