@@ -214,8 +214,13 @@ impl AnkleFeedbackState {
                 let bound = MAX_TILT_RATE;
                 let roll = math::clamp((now.roll - last.roll) / dt, -bound, bound);
                 let pitch = math::clamp((now.pitch - last.pitch) / dt, -bound, bound);
-                self.rate.roll += blend * (roll - self.rate.roll);
-                self.rate.pitch += blend * (pitch - self.rate.pitch);
+                // Bounded again: the blend of two values within ±bound can round past
+                // it (8.7673217 + 1·(−10 − 8.7673217) = −10.000001 in f32).
+                let low_pass = |rate: f32, sample: f32| {
+                    math::clamp(rate + blend * (sample - rate), -bound, bound)
+                };
+                self.rate.roll = low_pass(self.rate.roll, roll);
+                self.rate.pitch = low_pass(self.rate.pitch, pitch);
             }
             (None, _) => self.rate = TrunkTilt::ZERO,
             _ => {}
@@ -355,6 +360,27 @@ mod tests {
         // Losing the attitude: the correction returns to zero at the same rate.
         let c = state.step(&f, None, dt);
         assert!((c.pitch - (0.23 - max_step)).abs() < 1e-6, "{c:?}");
+    }
+
+    /// The case proptest found (CI, 2026-12-24): a full blend (dt ≫ the time constant)
+    /// from a rate of 8.77 rad/s to a sample clamped at −10 rounded to −10.000001.
+    #[test]
+    fn a_full_blend_stays_within_the_rate_bound() {
+        let mut estimator = AnkleFeedbackState::default();
+        for (roll, pitch, dt) in [
+            (0.0, 1e30, 0.0),
+            (8.767_321_7e30, 1e30, 1e30),
+            (f32::MIN, 0.0, 1.319_182e12),
+        ] {
+            estimator.update(Some(tilt(roll, pitch)), dt, 0.001);
+            let rate = estimator.rate();
+            assert!(rate.roll.is_finite() && rate.pitch.is_finite(), "{rate:?}");
+            assert!(
+                rate.roll.abs() <= MAX_TILT_RATE && rate.pitch.abs() <= MAX_TILT_RATE,
+                "{rate:?}"
+            );
+        }
+        assert_eq!(estimator.rate().roll, -MAX_TILT_RATE);
     }
 
     proptest! {
