@@ -15,7 +15,7 @@
 //! | input | what happens | flag |
 //! |---|---|---|
 //! | a joint angle NaN, ±inf or beyond ±`joint_angle_limit` | state estimation uses that joint's last good value (0 if none) | `JOINT_ANGLE_INVALID` |
-//! | a joint marked stale in `Sensors::joint_valid` (its servo did not answer) | its angle is ignored, the last good value used | `JOINT_STALE` |
+//! | a joint marked stale in `Sensors::joint_valid` (its servo did not answer) | its angle is ignored, the last good value used; a stale **leg** joint is taken as held at its last target, and as the gait weight falls (a stop, a [`safe_stop`](Controller::safe_stop), a fall) the halt pose is solved around it with both feet flat and both legs at its extension (`motion::held_joints`), let go at `motion.gait_blend_rate` once it answers again | `JOINT_STALE` |
 //! | IMU missing, non-finite, absurd, or repeating the same bits for `stale_tick_limit` ticks (1 s) | the attitude holds (or coasts on the gyro); after `imu_fault_timeout` footstep control falls back to the open-loop gait (A = V̌, T = Ť), which needs no CoM state | `IMU_*`, `OPEN_LOOP_FALLBACK` |
 //! | `dt` NaN, below `estimation.min_dt` or above `estimation.max_dt` | the CoM differentiator restarts; the motion phase, the filter's model and Ť advance by one nominal period ρ | `TIME_JUMP` |
 //! | CoM state non-finite or implausible | the predictive filter coasts on its model, or clamps it | `COM_REJECTED`, `COM_CLAMPED` |
@@ -267,6 +267,7 @@ impl Controller {
                 dt,
                 gait_active,
                 safe_stop: self.safe_stopping,
+                joint_valid: sensors.joint_valid,
                 trunk_tilt: (!imu_fault).then_some(TrunkTilt {
                     roll: estimate.trunk_roll,
                     pitch: estimate.trunk_pitch,

@@ -433,6 +433,89 @@ fn a_stale_joint_is_ignored_flagged_and_recovered_from() {
     assert_eq!(rig.controller.mode(), Mode::Walking);
 }
 
+/// A leg servo cut off the bus mid-step keeps its last goal. After the HAL's five stale
+/// cycles a safe stop stands the robot around it: the silent ankle at the goal it holds,
+/// both feet flat (each leg's pitch joints add up to the halt pose's foot pitch), the
+/// leg's foot under its hip and both legs at one extension; when the servo answers
+/// again the ordinary halt pose returns within 1/`gait_blend_rate`.
+#[test]
+fn a_safe_stop_stands_around_a_silent_leg_servo_and_lets_go_when_it_answers() {
+    let halt = Rig::new().tick();
+    let mut rig = walking_rig();
+    let ankle = JointId::LeftAnklePitch;
+    let mut ticks = 0;
+    while (rig.last[ankle] - halt[ankle]).abs() < 0.05 {
+        rig.tick();
+        ticks += 1;
+        assert!(ticks < 200, "the left ankle never left its halt angle");
+    }
+    let goal = rig.last[ankle];
+    for i in 0..60 {
+        if i == 5 {
+            rig.controller.safe_stop();
+        }
+        let mut sensors = rig.robot.sensors();
+        sensors.joint_valid[ankle] = false;
+        let mut targets = rig.controller.tick(&sensors);
+        rig.check_limits(&targets);
+        assert!(
+            rig.controller
+                .telemetry()
+                .faults
+                .contains(Faults::JOINT_STALE)
+        );
+        // The servo holds its goal whatever it is sent.
+        targets[ankle] = goal;
+        rig.robot.actuate(&targets);
+        rig.last = targets;
+    }
+    assert_eq!(rig.controller.mode(), Mode::Halt);
+    let mut sensors = rig.robot.sensors();
+    sensors.joint_valid[ankle] = false;
+    let standing = rig.controller.tick(&sensors);
+    assert!(
+        (standing[ankle] - goal).abs() < 1e-6,
+        "{} vs the held {goal}",
+        standing[ankle]
+    );
+    let foot_pitch = |q: &JointArray<f32>, side| {
+        let [_, _, hip, knee, ankle, _] = capture_step_core::joints::leg_joint_ids(side);
+        (q[hip] + q[knee] + q[ankle], q[hip] + 0.5 * q[knee], q[knee])
+    };
+    use capture_step_core::joints::Side;
+    for side in [Side::Left, Side::Right] {
+        let (pitch, leg_pitch, _) = foot_pitch(&standing, side);
+        let (halt_pitch, halt_leg_pitch, _) = foot_pitch(&halt, side);
+        assert!(
+            (pitch - halt_pitch).abs() < 1e-5,
+            "{side:?}: the sole is not flat"
+        );
+        assert!(
+            (leg_pitch - halt_leg_pitch).abs() < 1e-5,
+            "{side:?}: the foot moved"
+        );
+    }
+    let (_, _, left_knee) = foot_pitch(&standing, Side::Left);
+    let (_, _, right_knee) = foot_pitch(&standing, Side::Right);
+    assert!((left_knee - right_knee).abs() < 1e-5, "one extension");
+    assert!(
+        (left_knee - halt[JointId::LeftKnee]).abs() > 0.05,
+        "the legs crouched or stretched"
+    );
+    // The servo answers again.
+    let release_ticks = (1.0 / (rig.config.motion.gait_blend_rate * DT)) as usize + 2;
+    for _ in 0..release_ticks {
+        rig.tick();
+    }
+    assert_eq!(rig.tick(), halt, "the ordinary halt pose");
+    assert!(
+        !rig.controller
+            .telemetry()
+            .faults
+            .contains(Faults::JOINT_STALE)
+    );
+}
+
 #[test]
 fn invalid_joint_angles_are_replaced_flagged_and_recovered_from() {
     let mut rig = walking_rig();

@@ -394,7 +394,7 @@ struct FaultArgs {
     #[arg(long)]
     dropout_receives_goals: bool,
     /// Consecutive ticks with a stale leg joint before walking stops (0: never; the
-    /// HAL's default 50).
+    /// HAL's default, 5).
     #[arg(long)]
     safe_stop_after: Option<u32>,
 }

@@ -11,8 +11,10 @@
 //!    interface space at each leg's own phase; targets = halt + w·offsets ([`halt`]);
 //! 5. with `motion.ankle_feedback` on, both feet's angles move by a PD law on the
 //!    estimated trunk tilt ([`ankle_feedback`]);
-//! 6. soft limits in interface space, Eqs. 1–5 ([`leg_interface`]), head hold angles,
-//!    hard joint limits.
+//! 6. soft limits in interface space, Eqs. 1–5 ([`leg_interface`]), head hold angles;
+//! 7. with a leg joint that stopped answering (`MotionInput::joint_valid`), the halt
+//!    pose solved around it at its last target ([`held_joints`]), weighted by 1 − w;
+//! 8. hard joint limits.
 //!
 //! Cost per tick: one `sin`, at most two `cos` (Eq. 9), two `sin_cos` (Eq. 1), four
 //! `acos` (Eq. 2 for the legs and arms), and about 300 flops.
@@ -20,6 +22,7 @@
 pub mod ankle_feedback;
 pub(crate) mod config;
 pub mod halt;
+pub mod held_joints;
 pub mod leg_interface;
 pub mod phase;
 pub mod primitives;
@@ -209,6 +212,10 @@ pub struct MotionInput {
     /// `None` without a trusted IMU: the correction returns to zero at
     /// `ankle_feedback.max_correction_rate`, and the rate estimate restarts.
     pub trunk_tilt: Option<TrunkTilt>,
+    /// Which joints answered this cycle (`Sensors::joint_valid`). A leg joint that did
+    /// not is taken as held at its last target, and the halt pose is solved around it
+    /// ([`held_joints`]) as the gait weight falls; all `true` changes nothing.
+    pub joint_valid: JointArray<bool>,
 }
 
 /// The per-tick output of the Motion Generator.
@@ -254,6 +261,17 @@ pub struct MotionGenerator {
     amplitude: Amplitude,
     time_since_exchange: f32,
     ankle_feedback: AnkleFeedbackState,
+    /// The leg joints' targets of the last update (rad, within the hard limits; the
+    /// first [`LEG_JOINT_COUNT`] entries of a [`JointArray`]): the goals a servo that
+    /// stops answering holds.
+    last_leg_targets: [f32; LEG_JOINT_COUNT],
+    /// The held leg joints (rad; `None` for every other joint and a free leg joint).
+    held: JointArray<Option<f32>>,
+    /// How far the halt pose around the held joints is blended in, [0, 1].
+    hold_weight: f32,
+    /// Which leg joints answered in the last update (a held joint is held anew when it
+    /// stops answering again).
+    answered: [bool; LEG_JOINT_COUNT],
 }
 
 impl MotionGenerator {
@@ -266,10 +284,15 @@ impl MotionGenerator {
             amplitude: Amplitude::ZERO,
             time_since_exchange: 0.0,
             ankle_feedback: AnkleFeedbackState::default(),
+            last_leg_targets: leg_targets(&halt_targets(config)),
+            held: JointArray::splat(None),
+            hold_weight: 0.0,
+            answered: [true; LEG_JOINT_COUNT],
         })
     }
 
-    /// Back to the halt pose: w = 0, μ = 0, A = 0.
+    /// Back to the halt pose: w = 0, μ = 0, A = 0. Held joints stay held (a servo that
+    /// does not answer is not brought back by a reset).
     pub fn reset(&mut self) {
         self.phase = 0.0;
         self.blend_progress = 0.0;
@@ -373,14 +396,22 @@ impl MotionGenerator {
         } else {
             TrunkTilt::ZERO
         };
+        let mut joints =
+            unlimited_joint_targets(cfg, self.phase, &self.amplitude, weight, &foot_correction);
+        self.update_held_joints(cfg, &input.joint_valid, dt);
+        // The halt pose around the held joints enters only as the gait weight falls, so
+        // a joint that misses a few replies while walking changes nothing.
+        let hold = self.hold_weight * (1.0 - weight);
+        if hold > 0.0 {
+            let offsets = held_joints::halt_offsets_for_held_joints(&halt_targets(cfg), &self.held);
+            for (q, offset) in joints.0.iter_mut().zip(offsets.0.iter()) {
+                *q += hold * offset;
+            }
+        }
+        cfg.joint_limits.apply(&mut joints);
+        self.last_leg_targets = leg_targets(&joints);
         MotionOutput {
-            joints: joint_targets_with_foot_correction(
-                cfg,
-                self.phase,
-                &self.amplitude,
-                weight,
-                &foot_correction,
-            ),
+            joints,
             phase: self.phase,
             crossed_exchange,
             gait_weight: weight,
@@ -394,6 +425,74 @@ impl MotionGenerator {
             }),
         }
     }
+
+    /// The leg joints held at their last targets this tick, if any (`None` for a free
+    /// joint), and how far the halt pose around them is blended in.
+    pub fn held_joints(&self) -> (JointArray<Option<f32>>, f32) {
+        (self.held, self.hold_weight)
+    }
+
+    /// Holds each leg joint that did not answer at the target it was last sent (from
+    /// the tick it stopped answering; a joint that answers again and stops again is
+    /// held anew), blends the hold in at `safe_stop_blend_rate` while any leg joint is
+    /// silent and out at `gait_blend_rate` once all answer, and forgets the held angles
+    /// when the blend is out.
+    fn update_held_joints(&mut self, cfg: &MotionConfig, joint_valid: &JointArray<bool>, dt: f32) {
+        // Nothing held and every leg joint answering: the common case, nothing to do
+        // (`answered` only matters while something is held).
+        let leg_valid = &joint_valid.0[..LEG_JOINT_COUNT];
+        if self.hold_weight <= 0.0 && leg_valid.iter().all(|valid| *valid) {
+            return;
+        }
+        let mut any_silent = false;
+        let joints = leg_valid
+            .iter()
+            .zip(self.held.0.iter_mut())
+            .zip(self.answered.iter().zip(self.last_leg_targets.iter()));
+        for ((valid, held), (answered, last_target)) in joints {
+            if *valid {
+                continue;
+            }
+            any_silent = true;
+            if held.is_none() || *answered {
+                *held = Some(*last_target);
+            }
+        }
+        self.answered.copy_from_slice(leg_valid);
+        self.hold_weight = if any_silent {
+            math::clamp(self.hold_weight + cfg.safe_stop_blend_rate * dt, 0.0, 1.0)
+        } else {
+            math::clamp(self.hold_weight - cfg.gait_blend_rate * dt, 0.0, 1.0)
+        };
+        if self.hold_weight <= 0.0 {
+            self.held = JointArray::splat(None);
+        }
+    }
+}
+
+/// The leg joints come first in a [`JointArray`]: [`crate::joints::LEG_JOINTS`] are
+/// the indices `0..LEG_JOINT_COUNT`, in order.
+const LEG_JOINT_COUNT: usize = crate::joints::LEG_JOINTS.len();
+// Checked at compile time (an index out of range fails the build, not a tick).
+#[allow(clippy::indexing_slicing)]
+const _: () = {
+    let mut index = 0;
+    while index < LEG_JOINT_COUNT {
+        assert!(crate::joints::LEG_JOINTS[index].index() == index);
+        index += 1;
+    }
+};
+
+/// The leg joints' entries of `joints` (rad).
+fn leg_targets(joints: &JointArray<f32>) -> [f32; LEG_JOINT_COUNT] {
+    let mut legs = [0.0; LEG_JOINT_COUNT];
+    legs.copy_from_slice(&joints.0[..LEG_JOINT_COUNT]);
+    legs
+}
+
+/// The halt pose's joint targets (rad, before the hard limits): the gait at weight 0.
+fn halt_targets(config: &MotionConfig) -> JointArray<f32> {
+    unlimited_joint_targets(config, 0.0, &Amplitude::ZERO, 0.0, &TrunkTilt::ZERO)
 }
 
 #[cfg(test)]
@@ -418,6 +517,7 @@ mod tests {
             dt: DT,
             gait_active: true,
             safe_stop: false,
+            joint_valid: JointArray::splat(true),
             trunk_tilt: None,
         }
     }
@@ -522,6 +622,7 @@ mod tests {
                 &MotionInput {
                     gait_active: false,
                     safe_stop: false,
+                    joint_valid: JointArray::splat(true),
                     trunk_tilt: None,
                     ..walking(Amplitude::ZERO, 0.0)
                 },
@@ -871,6 +972,7 @@ mod tests {
                 &MotionInput {
                     gait_active: false,
                     safe_stop: false,
+                    joint_valid: JointArray::splat(true),
                     trunk_tilt: None,
                     ..walking(Amplitude::ZERO, 0.5)
                 },
@@ -903,6 +1005,7 @@ mod tests {
                     dt: DT,
                     gait_active: active,
                     safe_stop: false,
+                    joint_valid: JointArray::splat(true),
                     trunk_tilt: None,
                 },
             );
@@ -923,6 +1026,132 @@ mod tests {
         );
     }
 
+    /// Walks a generator at A = (0.3, 0, 0) until the gait weight is 1 and the left
+    /// knee is bent in mid-swing (its target at least 0.2 rad beyond the halt pose's).
+    fn walking_in_left_swing(config: &MotionConfig) -> MotionGenerator {
+        let halt_knee = joint_targets(config, 0.0, &Amplitude::ZERO, 0.0)[JointId::LeftKnee];
+        let mut g = MotionGenerator::new(config).expect("valid");
+        let input = walking(
+            Amplitude {
+                x: 0.3,
+                y: 0.0,
+                yaw: 0.0,
+            },
+            f32::NAN,
+        );
+        for _ in 0..1000 {
+            let out = g.update(config, &input);
+            if out.gait_weight >= 1.0 && out.joints[JointId::LeftKnee] > halt_knee + 0.2 {
+                return g;
+            }
+        }
+        panic!("the left knee never swung");
+    }
+
+    /// A leg joint that misses a few replies while the gait is at full weight changes
+    /// no target: the held halt pose enters only as the gait weight falls.
+    #[test]
+    fn a_joint_silent_while_walking_changes_no_target() {
+        let config = cfg();
+        let mut quiet = walking_in_left_swing(&config);
+        let mut answering = quiet;
+        let input = walking(
+            Amplitude {
+                x: 0.3,
+                y: 0.0,
+                yaw: 0.0,
+            },
+            f32::NAN,
+        );
+        for tick in 0..300 {
+            let mut silent = input;
+            if (10..14).contains(&tick) {
+                silent.joint_valid[JointId::LeftKnee] = false;
+            }
+            let a = quiet.update(&config, &silent);
+            let b = answering.update(&config, &input);
+            assert_eq!(a.joints, b.joints, "tick {tick}");
+        }
+        assert_eq!(quiet.held_joints().0, JointArray::splat(None), "forgotten");
+    }
+
+    /// A safe stop with the left knee frozen mid-swing: the robot stands with both knees
+    /// at the frozen knee's last target, both feet flat (each leg's pitch joints sum to
+    /// the halt pose's foot pitch, the rolls as in the halt pose); when the servo answers
+    /// again the ordinary halt pose returns within 1/`gait_blend_rate`, exactly.
+    #[test]
+    fn a_safe_stop_stands_around_a_frozen_knee_and_lets_go_when_it_answers() {
+        let config = cfg();
+        let halt = joint_targets(&config, 0.0, &Amplitude::ZERO, 0.0);
+        let mut g = walking_in_left_swing(&config);
+        let frozen = g.last_leg_targets[JointId::LeftKnee.index()];
+        let mut input = walking(
+            Amplitude {
+                x: 0.3,
+                y: 0.0,
+                yaw: 0.0,
+            },
+            f32::NAN,
+        );
+        input.joint_valid[JointId::LeftKnee] = false;
+        let mut out = g.update(&config, &input);
+        for tick in 1..100 {
+            input.safe_stop = tick >= 5;
+            out = g.update(&config, &input);
+        }
+        assert_eq!(out.gait_weight, 0.0, "stopped");
+        assert_eq!(
+            out.joints[JointId::LeftKnee],
+            frozen,
+            "the frozen knee keeps its goal"
+        );
+        assert!(
+            (out.joints[JointId::RightKnee] - frozen).abs() < 1e-6,
+            "the other knee follows"
+        );
+        for side in [Side::Left, Side::Right] {
+            let (q, h) = (out.joints.leg(side), halt.leg(side));
+            let foot_pitch = q.hip_pitch + q.knee + q.ankle_pitch;
+            let halt_foot_pitch = h.hip_pitch + h.knee + h.ankle_pitch;
+            assert!(
+                (foot_pitch - halt_foot_pitch).abs() < 1e-5,
+                "{side:?}: foot pitch"
+            );
+            assert!((q.hip_pitch + 0.5 * q.knee - (h.hip_pitch + 0.5 * h.knee)).abs() < 1e-5);
+            assert_eq!(
+                (q.hip_roll, q.ankle_roll, q.hip_yaw),
+                (h.hip_roll, h.ankle_roll, h.hip_yaw)
+            );
+        }
+        // The servo answers again: back to the ordinary halt pose, smoothly.
+        let standing = MotionInput {
+            gait_active: false,
+            ..walking(Amplitude::ZERO, f32::NAN)
+        };
+        let limit = 1.0 / config.gait_blend_rate;
+        let mut previous = out.joints;
+        let mut ticks = 0;
+        while g.held_joints().1 > 0.0 {
+            out = g.update(&config, &standing);
+            let step = (out.joints[JointId::RightKnee] - previous[JointId::RightKnee]).abs();
+            assert!(
+                step <= 1.01
+                    * config.gait_blend_rate
+                    * DT
+                    * (frozen - halt[JointId::RightKnee]).abs()
+            );
+            previous = out.joints;
+            ticks += 1;
+            assert!(
+                ticks as f32 * DT <= limit + DT,
+                "let go within 1/gait_blend_rate"
+            );
+        }
+        out = g.update(&config, &standing);
+        assert_eq!(out.joints, halt, "the halt pose, exactly");
+        assert_eq!(g.held_joints().0, JointArray::splat(None));
+    }
+
     fn wild_input() -> impl Strategy<Value = MotionInput> {
         (
             wild_f32(3.0),
@@ -931,13 +1160,16 @@ mod tests {
             wild_f32(3.0),
             wild_f32(3.0),
             any::<bool>(),
+            any::<bool>(),
+            prop::array::uniform20(prop::bool::weighted(0.8)),
         )
-            .prop_map(|(x, y, z, t, dt, active)| MotionInput {
+            .prop_map(|(x, y, z, t, dt, active, safe_stop, valid)| MotionInput {
                 amplitude: Amplitude { x, y, yaw: z },
                 step_time: t,
                 dt,
                 gait_active: active,
-                safe_stop: false,
+                safe_stop,
+                joint_valid: JointArray(valid),
                 trunk_tilt: None,
             })
     }
@@ -997,6 +1229,7 @@ mod tests {
                     dt: DT,
                     gait_active: active,
                     safe_stop: false,
+                    joint_valid: JointArray::splat(true),
                     trunk_tilt: None,
                 };
                 let out = g.update(&config, &input);
