@@ -521,10 +521,14 @@ fn a_latency_override_delays_readings_and_goals_by_its_split() {
 }
 
 fn dropout(joint: &str, holds_goal: bool) -> FaultConfig {
+    dropout_at(joint, holds_goal, 5.0)
+}
+
+fn dropout_at(joint: &str, holds_goal: bool, start: f64) -> FaultConfig {
     FaultConfig {
         servo_dropout: Some(ServoDropout {
             joint: joint.into(),
-            start: 5.0,
+            start,
             ticks: 50,
             holds_goal,
         }),
@@ -543,7 +547,8 @@ fn check_dropout(faults: FaultConfig, seed: u64) {
     let holds_goal = faults.dropout_holds_goal();
     let actuator = robot.joints[joint.index()].actuators[0];
     let mut ctrl = Vec::new();
-    let result = run_robot(&robot, &Scenario::walk([0.0; 3], 10.0), seed, |data, _| {
+    let duration = start + 5.0;
+    let result = run_robot(&robot, &Scenario::walk([0.0; 3], duration), seed, |data, _| {
         ctrl.push(data.ctrl()[actuator]);
         Ok(())
     })
@@ -657,9 +662,17 @@ fn check_dropout(faults: FaultConfig, seed: u64) {
 #[test]
 fn a_half_second_leg_servo_dropout_ends_in_the_safe_stop_without_a_nan() {
     // The servo holds its last goal while silent (the default): a knee frozen for 0.5 s.
-    // Measured (README, "Fault injection"): 27 of 32 runs survive; these seeds do.
     for seed in [1, 2, 3] {
         check_dropout(dropout("left_knee", true), seed);
+    }
+    // Frozen mid-swing: these fell before the safe stop stood the robot around the held
+    // joint (README, "Fault injection": the knee at 10.0 s, seeds 1 and 5; the ankle
+    // pitch at 10.0 s, seeds 1, 5 and 6).
+    for seed in [1, 5] {
+        check_dropout(dropout_at("left_knee", true, 10.0), seed);
+    }
+    for seed in [1, 5, 6] {
+        check_dropout(dropout_at("left_ankle_pitch", true, 10.0), seed);
     }
     // Only the replies lost, the goals still arrive.
     for seed in [2, 3] {
