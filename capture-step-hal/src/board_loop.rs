@@ -25,7 +25,8 @@
 //!
 //! **Repeated failures**: after [`LoopConfig::safe_stop_after`] consecutive cycles with
 //! a stale leg joint the loop stops walking (`Controller::safe_stop`: the core stops
-//! stepping at once and blends to its halt pose at `motion.safe_stop_blend_rate`) and
+//! stepping at once and blends to its halt pose at `motion.safe_stop_blend_rate`, solved
+//! around the silent joint at the goal it holds: `capture_step_core::motion::held_joints`) and
 //! latches [`SAFE_STOP`] until [`BoardLoop::clear_safe_stop`].
 //!
 //! Every cycle returns a [`CycleReport`]: the core's `Faults` with the HAL's own bits

@@ -548,10 +548,15 @@ fn check_dropout(faults: FaultConfig, seed: u64) {
     let actuator = robot.joints[joint.index()].actuators[0];
     let mut ctrl = Vec::new();
     let duration = start + 5.0;
-    let result = run_robot(&robot, &Scenario::walk([0.0; 3], duration), seed, |data, _| {
-        ctrl.push(data.ctrl()[actuator]);
-        Ok(())
-    })
+    let result = run_robot(
+        &robot,
+        &Scenario::walk([0.0; 3], duration),
+        seed,
+        |data, _| {
+            ctrl.push(data.ctrl()[actuator]);
+            Ok(())
+        },
+    )
     .expect("runs");
     let label = format!("{faults:?}, seed {seed}");
     let log = &result.log;
