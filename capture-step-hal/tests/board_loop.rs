@@ -420,6 +420,92 @@ fn repeated_failures_stop_walking() {
     assert_eq!(l.counters().safe_stops, 1);
 }
 
+/// A leg servo that stops answering mid-step keeps its last Goal Position (the emulator,
+/// like a real Dynamixel, hears nothing while silent). After the safe stop the core
+/// stands the robot around it: its target is that goal to the count, the other knee
+/// follows it and both soles stay flat (each leg's pitch joints add up to the halt
+/// pose's foot pitch); once the servo answers again the ordinary halt pose returns.
+#[test]
+fn a_silent_leg_servo_keeps_its_goal_and_the_robot_stands_around_it() {
+    let clock = SimClock::new();
+    let mut l = make_loop(&clock, Model::Xm430W350, ReadMethod::Sync, false);
+    let config = Config::default();
+    let halt = capture_step_core::motion::joint_targets(
+        &config.motion,
+        0.0,
+        &capture_step_core::types::Amplitude::ZERO,
+        0.0,
+    );
+    let knee = JointId::LeftKnee;
+    let id = knee.index() as u8 + 1;
+    l.set_walking(true);
+    let mut cycles = 0;
+    loop {
+        let r = step(&clock, &mut l);
+        cycles += 1;
+        if r.mode == Mode::Walking && (r.targets[knee] - halt[knee]).abs() > 0.1 {
+            break;
+        }
+        assert!(cycles < 400, "the left knee never swung");
+    }
+    let goal = emu(&mut l).servo(id).unwrap().goal_counts();
+    emu(&mut l).servo_mut(id).unwrap().present = false;
+    let mut last = None;
+    for _ in 0..60 {
+        last = Some(step(&clock, &mut l));
+        assert_eq!(
+            emu(&mut l).servo(id).unwrap().goal_counts(),
+            goal,
+            "the silent servo's goal moved"
+        );
+    }
+    let r = last.unwrap();
+    assert!(r.faults.contains(SAFE_STOP));
+    assert_eq!(r.mode, Mode::Halt);
+    assert_eq!(
+        expected_counts(r.targets[knee]),
+        goal,
+        "the core holds the servo's goal"
+    );
+    let right_knee = JointId::RightKnee;
+    assert!(
+        (r.targets[right_knee] - r.targets[knee]).abs() < 1e-5,
+        "one extension"
+    );
+    assert!(
+        (r.targets[knee] - halt[knee]).abs() > 0.05,
+        "a crouch, not the halt pose"
+    );
+    for (hip, knee, ankle) in [
+        (
+            JointId::LeftHipPitch,
+            JointId::LeftKnee,
+            JointId::LeftAnklePitch,
+        ),
+        (
+            JointId::RightHipPitch,
+            JointId::RightKnee,
+            JointId::RightAnklePitch,
+        ),
+    ] {
+        let sole = r.targets[hip] + r.targets[knee] + r.targets[ankle];
+        let halt_sole = halt[hip] + halt[knee] + halt[ankle];
+        assert!(
+            (sole - halt_sole).abs() < 1e-5,
+            "{knee}: the sole is not flat"
+        );
+    }
+    emu(&mut l).servo_mut(id).unwrap().present = true;
+    let mut r = step(&clock, &mut l);
+    for _ in 0..120 {
+        r = step(&clock, &mut l);
+    }
+    assert!(!r.faults.contains(Faults::JOINT_STALE));
+    for j in LEG_JOINTS {
+        assert_eq!(r.targets[j], halt[j], "{j}: the ordinary halt pose");
+    }
+}
+
 /// A paired joint: both servos get the target through their own calibrations (checked
 /// in `step`); with the first servo silent, the second measures and the joint stays
 /// fresh.
