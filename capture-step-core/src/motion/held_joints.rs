@@ -20,14 +20,20 @@
 //! leg extension — takes the preferred value. So a held hip or ankle pitch is met by
 //! crouching or stretching that leg, not by moving its foot. The preferred knee is the
 //! halt pose's, unless the *other* leg has a held pitch joint: then it is that leg's
-//! knee, so both legs have the same extension and the trunk stays level. A held hip yaw
+//! knee, so both legs have the same extension and the trunk stays level. (When both
+//! legs hold pitch joints each is solved on its own, and their extensions can differ.)
+//! A held hip yaw
 //! is kept as it is and changes nothing else (the identities above hold to first order
 //! in the yaw). With all three pitch joints (or both roll joints) of a leg held there is
 //! nothing left to choose and the foot is where they put it.
 //!
 //! Pure functions over plain data; the [`MotionGenerator`](super::MotionGenerator)
-//! decides when to hold (a stale leg joint) and blends the result in as the gait weight
-//! falls.
+//! decides when to hold (a stale leg joint), moves each held angle from the halt pose's
+//! to the servo's goal over 1/`safe_stop_blend_rate` (and back over 1/`gait_blend_rate`
+//! once it answers), and adds the result weighted by 1 − the gait weight. The held goal
+//! is the motion generator's target; with the core's actuator model on
+//! (`actuation.gravity_compensation`, off by default) the servo was sent that target
+//! plus the compensation, which this does not know.
 
 use crate::joints::{JointArray, LegJoints, Side, leg_joint_ids};
 use crate::math;
@@ -80,8 +86,11 @@ impl HeldLegJoints {
 /// its held angle; the others keep, in this order, the foot's halt pitch (hip pitch +
 /// knee + ankle pitch) and roll (hip roll + ankle roll) relative to the trunk, the halt
 /// leg pitch (hip pitch + knee / 2: the foot stays under the hip), and the knee
-/// `preferred_knee` (rad). Where keeping the leg pitch would take a negative knee (a
-/// leg straighter than straight) the knee is 0 and the leg pitch gives way. See the
+/// `preferred_knee` (rad). A free knee is never negative (a leg straighter than
+/// straight): where keeping the leg pitch would take one, the knee is 0 and the leg
+/// pitch gives way; where the flat sole would (hip and ankle pitch held), the knee is
+/// 0 and the sole tilts. The hard joint limits apply afterwards and can cut a free
+/// joint too (then the sole is not flat either). See the
 /// module docs. Non-finite held angles must not be passed (the caller holds targets,
 /// which are finite); the result is finite for finite input.
 pub fn leg_around_held_joints(
@@ -99,8 +108,8 @@ pub fn leg_around_held_joints(
         (Some(hip), Some(knee), Some(ankle)) => (hip, knee, ankle),
         (Some(hip), Some(knee), None) => (hip, knee, foot_pitch - hip - knee),
         (None, Some(knee), Some(ankle)) => (foot_pitch - ankle - knee, knee, ankle),
-        // Hip and ankle held: the knee is what keeps the foot flat.
-        (Some(hip), None, Some(ankle)) => (hip, foot_pitch - hip - ankle, ankle),
+        // Hip and ankle held: the knee is what keeps the foot flat (if it can bend so).
+        (Some(hip), None, Some(ankle)) => (hip, straight_or_bent(foot_pitch - hip - ankle), ankle),
         (None, Some(knee), None) => {
             let hip = leg_pitch - 0.5 * knee;
             (hip, knee, foot_pitch - hip - knee)
@@ -386,6 +395,57 @@ mod tests {
             })
     }
 
+    fn held_body() -> impl Strategy<Value = JointArray<Option<f32>>> {
+        (held_leg(), held_leg()).prop_map(|(left, right)| {
+            let mut held = JointArray::splat(None);
+            for (side, leg) in [(Side::Left, left), (Side::Right, right)] {
+                let [y, r, p, k, ap, ar] = leg_joint_ids(side);
+                held[y] = leg.hip_yaw;
+                held[r] = leg.hip_roll;
+                held[p] = leg.hip_pitch;
+                held[k] = leg.knee;
+                held[ap] = leg.ankle_pitch;
+                held[ar] = leg.ankle_roll;
+            }
+            held
+        })
+    }
+
+    proptest! {
+        /// Held joints in both legs, through the whole-body offsets: every held joint at
+        /// its angle, every value finite; a leg with nothing held keeps a flat sole by
+        /// the forward kinematics (also when the other leg's solve straightens its knee),
+        /// and takes the other leg's knee when only that leg holds a pitch joint.
+        #[test]
+        fn both_legs_held_keep_the_free_leg_flat_and_at_the_held_extension(held in held_body()) {
+            let halt = halt();
+            let q = solved(&held);
+            for (j, v) in q.iter() {
+                prop_assert!(v.is_finite(), "{j:?}");
+                if let Some(h) = held[j] {
+                    prop_assert!((v - h).abs() < 1e-6, "{j:?}: {v} vs held {h}");
+                }
+            }
+            for side in [Side::Left, Side::Right] {
+                let own = HeldLegJoints::of(&held, side);
+                let other = HeldLegJoints::of(&held, side.other());
+                if !own.is_empty() {
+                    continue;
+                }
+                let (_, rot) = fk(side, &q.leg(side));
+                let (_, halt_rot) = fk(side, &halt.leg(side));
+                let err = rotation_between(&rot, &halt_rot);
+                prop_assert!(err < 2e-6, "{side:?}: the free leg's sole turned {err} rad");
+                prop_assert!(q.leg(side).knee >= 0.0);
+                if other.holds_pitch() {
+                    let other_knee = q.leg(side.other()).knee;
+                    prop_assert!((q.leg(side).knee - other_knee.max(0.0)).abs() < 1e-5,
+                        "{side:?}: knee {} vs the held leg's {other_knee}", q.leg(side).knee);
+                }
+            }
+        }
+    }
+
     proptest! {
         /// Any set of held joints: each keeps its angle; with a pitch joint (and a roll
         /// joint) free and the yaw free, the sole keeps the halt pose's orientation by
@@ -429,8 +489,17 @@ mod tests {
                 let halt_leg_pitch = halt.hip_pitch + 0.5 * halt.knee;
                 prop_assert!((leg_pitch - halt_leg_pitch).abs() < 1e-5, "leg pitch {leg_pitch} vs {halt_leg_pitch}");
             }
-            prop_assert!(q.knee >= 0.0 || held.knee.is_some() || held_pitch_joints >= 2);
-            if pitch_free && roll_free && held.hip_yaw.is_none() {
+            prop_assert!(q.knee >= 0.0 || held.knee.is_some());
+            // Hip and ankle pitch held so that only a negative knee would keep the sole
+            // flat: the knee straight instead, the sole tilted.
+            let straightened = match (held.hip_pitch, held.knee, held.ankle_pitch) {
+                (Some(hip), None, Some(ankle)) => halt.hip_pitch + halt.knee + halt.ankle_pitch - hip - ankle < 0.0,
+                _ => false,
+            };
+            if straightened {
+                prop_assert_eq!(q.knee, 0.0);
+            }
+            if pitch_free && roll_free && held.hip_yaw.is_none() && !straightened {
                 let (_, rot) = fk(Side::Left, &q);
                 let (_, halt_rot) = fk(Side::Left, &halt);
                 let foot_pitch = f64::from(halt.hip_pitch + halt.knee + halt.ankle_pitch);

@@ -17,7 +17,10 @@
 //! 8. hard joint limits.
 //!
 //! Cost per tick: one `sin`, at most two `cos` (Eq. 9), two `sin_cos` (Eq. 1), four
-//! `acos` (Eq. 2 for the legs and arms), and about 300 flops.
+//! `acos` (Eq. 2 for the legs and arms), and about 300 flops; with every leg joint
+//! answering and nothing held, one pass over the twelve validity flags more. While a
+//! joint is held, the two leg solves of [`held_joints`] (a few dozen flops; the halt
+//! pose is computed once, in [`MotionGenerator::new`]).
 
 pub mod ankle_feedback;
 pub(crate) mod config;
@@ -265,13 +268,29 @@ pub struct MotionGenerator {
     /// first [`LEG_JOINT_COUNT`] entries of a [`JointArray`]): the goals a servo that
     /// stops answering holds.
     last_leg_targets: [f32; LEG_JOINT_COUNT],
-    /// The held leg joints (rad; `None` for every other joint and a free leg joint).
-    held: JointArray<Option<f32>>,
-    /// How far the halt pose around the held joints is blended in, [0, 1].
-    hold_weight: f32,
-    /// Which leg joints answered in the last update (a held joint is held anew when it
-    /// stops answering again).
-    answered: [bool; LEG_JOINT_COUNT],
+    /// Each leg joint's hold (in [`crate::joints::LEG_JOINTS`] order).
+    holds: [JointHold; LEG_JOINT_COUNT],
+    /// True while any leg joint is held or being let go.
+    holding: bool,
+    /// The halt pose's joint targets (rad, before the hard limits) of the configuration
+    /// the generator was built with: what the held joints are solved around.
+    halt: JointArray<f32>,
+}
+
+/// One leg joint's hold ([`MotionGenerator::update`]): the angle the halt pose is
+/// solved around moves from where it was (`from`, rad) to the servo's held goal, or
+/// back to the halt pose's angle once it answers, linearly over `progress` ∈ [0, 1], so
+/// the targets never jump — also when a joint flaps between silent and answering.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+enum JointHold {
+    /// Answering; not held.
+    Free,
+    /// Silent: held, approaching `goal` (the target last sent) at
+    /// `safe_stop_blend_rate`.
+    Holding { from: f32, goal: f32, progress: f32 },
+    /// Answering again: approaching the halt pose's angle at `gait_blend_rate`.
+    Releasing { from: f32, progress: f32 },
 }
 
 impl MotionGenerator {
@@ -285,9 +304,9 @@ impl MotionGenerator {
             time_since_exchange: 0.0,
             ankle_feedback: AnkleFeedbackState::default(),
             last_leg_targets: leg_targets(&halt_targets(config)),
-            held: JointArray::splat(None),
-            hold_weight: 0.0,
-            answered: [true; LEG_JOINT_COUNT],
+            holds: [JointHold::Free; LEG_JOINT_COUNT],
+            holding: false,
+            halt: halt_targets(config),
         })
     }
 
@@ -401,11 +420,12 @@ impl MotionGenerator {
         self.update_held_joints(cfg, &input.joint_valid, dt);
         // The halt pose around the held joints enters only as the gait weight falls, so
         // a joint that misses a few replies while walking changes nothing.
-        let hold = self.hold_weight * (1.0 - weight);
-        if hold > 0.0 {
-            let offsets = held_joints::halt_offsets_for_held_joints(&halt_targets(cfg), &self.held);
+        let release = 1.0 - weight;
+        if self.holding && release > 0.0 {
+            let offsets =
+                held_joints::halt_offsets_for_held_joints(&self.halt, &self.held_joints());
             for (q, offset) in joints.0.iter_mut().zip(offsets.0.iter()) {
-                *q += hold * offset;
+                *q += release * offset;
             }
         }
         cfg.joint_limits.apply(&mut joints);
@@ -426,46 +446,101 @@ impl MotionGenerator {
         }
     }
 
-    /// The leg joints held at their last targets this tick, if any (`None` for a free
-    /// joint), and how far the halt pose around them is blended in.
-    pub fn held_joints(&self) -> (JointArray<Option<f32>>, f32) {
-        (self.held, self.hold_weight)
+    /// The angles (rad) the halt pose is solved around this tick: for each held leg
+    /// joint the way from where it was to its servo's held goal (or back to the halt
+    /// pose's angle while it is let go); `None` for a free joint and every other joint.
+    pub fn held_joints(&self) -> JointArray<Option<f32>> {
+        let mut held = JointArray::splat(None);
+        for ((slot, hold), halt) in held
+            .0
+            .iter_mut()
+            .zip(self.holds.iter())
+            .zip(self.halt.0.iter())
+        {
+            *slot = hold.angle(*halt);
+        }
+        held
     }
 
-    /// Holds each leg joint that did not answer at the target it was last sent (from
-    /// the tick it stopped answering; a joint that answers again and stops again is
-    /// held anew), blends the hold in at `safe_stop_blend_rate` while any leg joint is
-    /// silent and out at `gait_blend_rate` once all answer, and forgets the held angles
-    /// when the blend is out.
+    /// Holds each leg joint that did not answer at the target it was last sent, and
+    /// lets it go once it answers again (see [`JointHold`]).
     fn update_held_joints(&mut self, cfg: &MotionConfig, joint_valid: &JointArray<bool>, dt: f32) {
-        // Nothing held and every leg joint answering: the common case, nothing to do
-        // (`answered` only matters while something is held).
         let leg_valid = &joint_valid.0[..LEG_JOINT_COUNT];
-        if self.hold_weight <= 0.0 && leg_valid.iter().all(|valid| *valid) {
+        // Nothing held and every leg joint answering: the common case, nothing to do.
+        if !self.holding && leg_valid.iter().all(|valid| *valid) {
             return;
         }
-        let mut any_silent = false;
-        let joints = leg_valid
-            .iter()
-            .zip(self.held.0.iter_mut())
-            .zip(self.answered.iter().zip(self.last_leg_targets.iter()));
-        for ((valid, held), (answered, last_target)) in joints {
-            if *valid {
-                continue;
-            }
-            any_silent = true;
-            if held.is_none() || *answered {
-                *held = Some(*last_target);
-            }
+        let mut holding = false;
+        let joints = self
+            .holds
+            .iter_mut()
+            .zip(leg_valid.iter())
+            .zip(self.last_leg_targets.iter().zip(self.halt.0.iter()));
+        for ((hold, valid), (last_target, halt)) in joints {
+            *hold = hold.next(*valid, *last_target, *halt, cfg, dt);
+            holding |= *hold != JointHold::Free;
         }
-        self.answered.copy_from_slice(leg_valid);
-        self.hold_weight = if any_silent {
-            math::clamp(self.hold_weight + cfg.safe_stop_blend_rate * dt, 0.0, 1.0)
-        } else {
-            math::clamp(self.hold_weight - cfg.gait_blend_rate * dt, 0.0, 1.0)
-        };
-        if self.hold_weight <= 0.0 {
-            self.held = JointArray::splat(None);
+        self.holding = holding;
+    }
+}
+
+impl JointHold {
+    /// The angle (rad) the halt pose is solved around; `None` when free.
+    fn angle(&self, halt: f32) -> Option<f32> {
+        match *self {
+            JointHold::Free => None,
+            JointHold::Holding {
+                from,
+                goal,
+                progress,
+            } => Some(from + progress * (goal - from)),
+            JointHold::Releasing { from, progress } => Some(from + progress * (halt - from)),
+        }
+    }
+
+    /// The hold one tick later: `valid` whether the joint answered, `last_target` the
+    /// target it was last sent (rad), `halt` its halt-pose angle (rad).
+    fn next(self, valid: bool, last_target: f32, halt: f32, cfg: &MotionConfig, dt: f32) -> Self {
+        let hold_step = cfg.safe_stop_blend_rate * dt;
+        let release_step = cfg.gait_blend_rate * dt;
+        match (self, valid) {
+            (JointHold::Free, true) => JointHold::Free,
+            // From the halt pose's angle: no offset yet, so nothing jumps.
+            (JointHold::Free, false) => JointHold::Holding {
+                from: halt,
+                goal: last_target,
+                progress: math::clamp(hold_step, 0.0, 1.0),
+            },
+            (
+                JointHold::Holding {
+                    from,
+                    goal,
+                    progress,
+                },
+                false,
+            ) => JointHold::Holding {
+                from,
+                goal,
+                progress: math::clamp(progress + hold_step, 0.0, 1.0),
+            },
+            // Silent again while being let go: on from where it is to the new goal.
+            (JointHold::Releasing { .. }, false) => JointHold::Holding {
+                from: self.angle(halt).unwrap_or(halt),
+                goal: last_target,
+                progress: math::clamp(hold_step, 0.0, 1.0),
+            },
+            (JointHold::Holding { .. }, true) => JointHold::Releasing {
+                from: self.angle(halt).unwrap_or(halt),
+                progress: math::clamp(release_step, 0.0, 1.0),
+            },
+            (JointHold::Releasing { from, progress }, true) => {
+                let progress = progress + release_step;
+                if progress >= 1.0 {
+                    JointHold::Free
+                } else {
+                    JointHold::Releasing { from, progress }
+                }
+            }
         }
     }
 }
@@ -1028,7 +1103,7 @@ mod tests {
 
     /// Walks a generator at A = (0.3, 0, 0) until the gait weight is 1 and the left
     /// knee is bent in mid-swing (its target at least 0.2 rad beyond the halt pose's).
-    fn walking_in_left_swing(config: &MotionConfig) -> MotionGenerator {
+    fn walking_in_left_swing(config: &MotionConfig) -> (MotionGenerator, JointArray<f32>) {
         let halt_knee = joint_targets(config, 0.0, &Amplitude::ZERO, 0.0)[JointId::LeftKnee];
         let mut g = MotionGenerator::new(config).expect("valid");
         let input = walking(
@@ -1042,7 +1117,7 @@ mod tests {
         for _ in 0..1000 {
             let out = g.update(config, &input);
             if out.gait_weight >= 1.0 && out.joints[JointId::LeftKnee] > halt_knee + 0.2 {
-                return g;
+                return (g, out.joints);
             }
         }
         panic!("the left knee never swung");
@@ -1053,7 +1128,7 @@ mod tests {
     #[test]
     fn a_joint_silent_while_walking_changes_no_target() {
         let config = cfg();
-        let mut quiet = walking_in_left_swing(&config);
+        let (mut quiet, _) = walking_in_left_swing(&config);
         let mut answering = quiet;
         let input = walking(
             Amplitude {
@@ -1072,7 +1147,7 @@ mod tests {
             let b = answering.update(&config, &input);
             assert_eq!(a.joints, b.joints, "tick {tick}");
         }
-        assert_eq!(quiet.held_joints().0, JointArray::splat(None), "forgotten");
+        assert_eq!(quiet.held_joints(), JointArray::splat(None), "forgotten");
     }
 
     /// A safe stop with the left knee frozen mid-swing: the robot stands with both knees
@@ -1083,8 +1158,8 @@ mod tests {
     fn a_safe_stop_stands_around_a_frozen_knee_and_lets_go_when_it_answers() {
         let config = cfg();
         let halt = joint_targets(&config, 0.0, &Amplitude::ZERO, 0.0);
-        let mut g = walking_in_left_swing(&config);
-        let frozen = g.last_leg_targets[JointId::LeftKnee.index()];
+        let (mut g, sent) = walking_in_left_swing(&config);
+        let frozen = sent[JointId::LeftKnee];
         let mut input = walking(
             Amplitude {
                 x: 0.3,
@@ -1131,7 +1206,7 @@ mod tests {
         let limit = 1.0 / config.gait_blend_rate;
         let mut previous = out.joints;
         let mut ticks = 0;
-        while g.held_joints().1 > 0.0 {
+        while g.held_joints() != JointArray::splat(None) {
             out = g.update(&config, &standing);
             let step = (out.joints[JointId::RightKnee] - previous[JointId::RightKnee]).abs();
             assert!(
@@ -1149,7 +1224,48 @@ mod tests {
         }
         out = g.update(&config, &standing);
         assert_eq!(out.joints, halt, "the halt pose, exactly");
-        assert_eq!(g.held_joints().0, JointArray::splat(None));
+        assert_eq!(g.held_joints(), JointArray::splat(None));
+    }
+
+    /// A servo that flaps between silent and answering while the robot stands around it
+    /// (a loose connector): no target jumps. Only the left knee (and later the left
+    /// ankle) is held, so the right knee follows the left knee's held angle alone, which
+    /// moves at most `safe_stop_blend_rate`·dt (holding) or `gait_blend_rate`·dt (letting
+    /// go) of its way per tick.
+    #[test]
+    fn a_flapping_servo_moves_no_target_by_a_jump() {
+        let config = cfg();
+        let halt = joint_targets(&config, 0.0, &Amplitude::ZERO, 0.0);
+        let (mut g, sent) = walking_in_left_swing(&config);
+        let frozen = sent[JointId::LeftKnee];
+        let mut input = walking(Amplitude::ZERO, f32::NAN);
+        input.safe_stop = true;
+        input.joint_valid[JointId::LeftKnee] = false;
+        let mut out = g.update(&config, &input);
+        for _ in 0..60 {
+            out = g.update(&config, &input);
+        }
+        assert_eq!(out.gait_weight, 0.0);
+        input.safe_stop = false;
+        input.gait_active = false;
+        let rate = config.safe_stop_blend_rate.max(config.gait_blend_rate);
+        let bound = rate * DT * (frozen - halt[JointId::LeftKnee]).abs() + 1e-6;
+        let mut previous = out.joints;
+        // Answering for 50 ticks, silent for 10, the ankle silent too for 20, both
+        // answering for good.
+        for tick in 0..300 {
+            input.joint_valid[JointId::LeftKnee] = !(50..80).contains(&tick);
+            input.joint_valid[JointId::LeftAnklePitch] = !(60..80).contains(&tick);
+            out = g.update(&config, &input);
+            let change = (out.joints[JointId::RightKnee] - previous[JointId::RightKnee]).abs();
+            assert!(
+                change <= bound,
+                "tick {tick}: the right knee moved {change} > {bound}"
+            );
+            previous = out.joints;
+        }
+        assert_eq!(g.held_joints(), JointArray::splat(None));
+        assert_eq!(out.joints, halt);
     }
 
     fn wild_input() -> impl Strategy<Value = MotionInput> {
