@@ -5,8 +5,8 @@
 //! goal changes, its torque state), not only against what the NUC binary says. No
 //! wall-clock asserts: the machine may be loaded; the number of cycles is set by the
 //! schedule (10 s × 100 Hz), the timeouts are bounded loosely, and what depends on
-//! the emulator being scheduled in time (timeouts, safe stops) may fail in two of three
-//! runs (see the test).
+//! the emulator being scheduled in time (timeouts, safe stops) may fail in four of
+//! five runs (see the test).
 
 use std::collections::HashMap;
 use std::io::{BufRead, BufReader};
@@ -123,12 +123,14 @@ fn run_once() -> Result<(), String> {
 /// A loaded 2-core machine can deschedule the emulator past several 10 ms deadlines in a
 /// row; the loop then does what it must (five stale cycles: safe stop), and the run
 /// says nothing about the code. So: every run passes every scheduling-independent
-/// check, and one of at most three runs must also pass the scheduling-dependent ones.
-/// A bug in the loop's recovery fails all three.
+/// check, and one of at most [`ATTEMPTS`] runs must also pass the scheduling-dependent
+/// ones. A bug in the loop's recovery fails them all. (Five, not three, since a clean
+/// CI run on 2026-12-24 had all three of its runs disturbed — 36, 0 (a set-up timeout)
+/// and 4 timeouts — and the test alone passed at once on the same clone.)
 #[test]
 fn nuc_binary_drives_the_emulator_over_a_pty_for_10_s() {
     let mut disturbed = Vec::new();
-    for attempt in 1..=3 {
+    for attempt in 1..=ATTEMPTS {
         match run_once() {
             Ok(()) => {
                 println!("attempt {attempt}: undisturbed; earlier: {disturbed:?}");
@@ -140,5 +142,8 @@ fn nuc_binary_drives_the_emulator_over_a_pty_for_10_s() {
             }
         }
     }
-    panic!("three runs disturbed: {disturbed:?}");
+    panic!("{ATTEMPTS} runs disturbed: {disturbed:?}");
 }
+
+/// Runs of the binary, each 10 s, before the test gives up on the scheduling.
+const ATTEMPTS: u32 = 5;
