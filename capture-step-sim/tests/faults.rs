@@ -686,6 +686,71 @@ fn a_half_second_leg_servo_dropout_ends_in_the_safe_stop_without_a_nan() {
 }
 
 #[test]
+fn a_knee_at_half_torque_is_walked_through_with_the_ankle_feedback_and_fells_capture_steps_without_it()
+ {
+    // README, "Ankle feedback on the kid robot": the left knee at half torque sags
+    // 0.1–0.3 rad in support and the compliant trunk leans back with it. Without the
+    // core's ankle feedback (the kid config before 2026-12-24) the capture steps fall
+    // within 3.7–5.3 s (seeds 3–20); the shipped config turns the trunk back and walks on.
+    let weak = FaultConfig {
+        weak_servo: Some(WeakServo {
+            joint: "left_knee".into(),
+            fraction: 0.5,
+        }),
+        ..FaultConfig::default()
+    };
+    let shipped = kid();
+    assert!(
+        shipped.config.motion.ankle_feedback.proportional_gain > 0.0,
+        "the kid config ships the ankle feedback"
+    );
+    let mut without_feedback = shipped.clone();
+    without_feedback
+        .config
+        .motion
+        .ankle_feedback
+        .proportional_gain = 0.0;
+    without_feedback
+        .config
+        .motion
+        .ankle_feedback
+        .derivative_gain = 0.0;
+    let without_feedback = with(&without_feedback, weak.clone());
+    let with_feedback = with(&shipped, weak);
+    let scenario = Scenario::walk([0.0; 3], 12.0);
+    for seed in [3, 4] {
+        let before = run(&without_feedback, &scenario, seed);
+        let fell_at = before.summary.fell_at_s;
+        assert!(
+            fell_at.is_some_and(|t| t < 8.0),
+            "seed {seed}: without the feedback the weak knee was survived ({fell_at:?})"
+        );
+        let after = run(&with_feedback, &scenario, seed);
+        assert!(!after.summary.fell, "seed {seed}: {:?}", after.summary);
+        assert!(after.summary.step_frequency_hz > 3.0, "{:?}", after.summary);
+        for row in &after.log {
+            assert!(
+                row_values(row).iter().all(|v| v.is_finite()),
+                "seed {seed}: a non-finite value at {} s",
+                row.telemetry.time
+            );
+        }
+        // The trunk is held near upright: the feedback acts (ground truth, after the
+        // start-up; the run without it leans back past 0.3 rad before it falls).
+        let worst_pitch = after
+            .log
+            .iter()
+            .filter(|r| r.telemetry.time > 2.0)
+            .map(|r| r.truth.trunk_rpy[1].abs())
+            .fold(0.0_f64, f64::max);
+        assert!(
+            worst_pitch < 0.25,
+            "seed {seed}: |pitch| up to {worst_pitch}"
+        );
+    }
+}
+
+#[test]
 fn without_the_safe_stop_a_dropout_is_walked_through() {
     let faults = FaultConfig {
         safe_stop_after: 0,
