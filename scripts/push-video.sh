@@ -4,9 +4,10 @@
 # gait (right). Into out/push-video/: capture-steps.mp4, open-loop.mp4, their JSON and
 # Fig. 14-style plots (push_traces.svg), and side-by-side.mp4.
 #
-# The default push is push 3 of `push-stats --robot capture-step-sim/robots/kid-size
-# --pushes 200 --impulse-range 0,3 --seed 1` (its seed is 1 + 3): one of the 8 of 200
-# that capture steps survived and the open loop did not (12 went the other way).
+# The default push is push 43 of `push-stats --robot capture-step-sim/robots/kid-size
+# --pushes 200 --impulse-range 0,3 --seed 1` (its seed is 1 + 43; the kid config with its
+# ankle feedback, 2026-12-24): one of the 6 of 200 that capture steps survived and the
+# open loop did not (10 went the other way).
 # The gait is chaotic: the same push rounded to two decimals fells both.
 # Environment: ROBOT, DIRECTION (deg), IMPULSE (N·s), PHASE (rad), SEED.
 set -euo pipefail
@@ -21,10 +22,10 @@ if ! command -v ffmpeg >/dev/null 2>&1; then
   fi
 fi
 ROBOT="${ROBOT:-capture-step-sim/robots/kid-size}"
-DIRECTION="${DIRECTION:-254.3846659508022}"
-IMPULSE="${IMPULSE:-1.7316274114011234}"
-PHASE="${PHASE:--0.10519838930061143}"
-SEED="${SEED:-4}"
+DIRECTION="${DIRECTION:-106.62427296832222}"
+IMPULSE="${IMPULSE:-2.2894336608432964}"
+PHASE="${PHASE:-2.1407443195834226}"
+SEED="${SEED:-44}"
 OUT=out/push-video
 mkdir -p "$OUT"
 cargo build --release -q -p capture-step-sim --features video
