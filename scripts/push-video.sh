@@ -8,7 +8,8 @@
 # --pushes 200 --impulse-range 0,3 --seed 1` (its seed is 1 + 43; the kid config with its
 # ankle feedback, 2026-12-24): one of the 6 of 200 that capture steps survived and the
 # open loop did not (10 went the other way).
-# The gait is chaotic: the same push rounded to two decimals fells both.
+# The gait is chaotic: the push before (1.73 N·s at 254°, seed 4) rounded to two decimals
+# fell both; this one rounded (106.62°, 2.29 N·s, phase 2.14) still separates them.
 # Environment: ROBOT, DIRECTION (deg), IMPULSE (N·s), PHASE (rad), SEED.
 set -euo pipefail
 cd "$(dirname "$0")/.."

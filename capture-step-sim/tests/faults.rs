@@ -705,16 +705,9 @@ fn a_knee_at_half_torque_is_walked_through_with_the_ankle_feedback_and_fells_cap
         "the kid config ships the ankle feedback"
     );
     let mut without_feedback = shipped.clone();
-    without_feedback
-        .config
-        .motion
-        .ankle_feedback
-        .proportional_gain = 0.0;
-    without_feedback
-        .config
-        .motion
-        .ankle_feedback
-        .derivative_gain = 0.0;
+    let feedback = &mut without_feedback.config.motion.ankle_feedback;
+    feedback.proportional_gain = 0.0;
+    feedback.derivative_gain = 0.0;
     let without_feedback = with(&without_feedback, weak.clone());
     let with_feedback = with(&shipped, weak);
     let scenario = Scenario::walk([0.0; 3], 12.0);
