@@ -32,7 +32,8 @@ use capture_step_sim::schedule::{Schedule, SegmentResult, segment_results};
 use capture_step_sim::sim::{Scenario, run_schedule};
 use capture_step_sim::survey::{parse_commands, parse_seeds, survey, table, thread_pool};
 use capture_step_sim::tune::{
-    DEFAULT_PARAMETERS, TuneSettings, apply_overrides, best_config_toml, parse_parameters, tune,
+    DEFAULT_PARAMETERS, PushScoring, TuneSettings, apply_overrides, best_config_toml,
+    parse_parameters, tune,
 };
 use capture_step_sim::{Robot, SimError};
 use clap::{Args, Parser, Subcommand};
@@ -351,6 +352,20 @@ enum Cmd {
         /// A partial config.toml applied on top of the robot's before tuning.
         #[arg(long)]
         overrides: Option<PathBuf>,
+        /// Also score pushes of these impulses, N·s (`I` or `I,I,…`): per seed ×
+        /// command, each impulse in the four directions at `--push-phases` gait phases;
+        /// the score adds `--push-weight` × the fraction that fell.
+        #[arg(long, value_delimiter = ',')]
+        push_impulse: Option<Vec<f64>>,
+        /// Evenly spread gait phases per direction of the scored pushes.
+        #[arg(long, default_value_t = 4, requires = "push_impulse")]
+        push_phases: usize,
+        /// Weight of the fraction of scored pushes that fell.
+        #[arg(long, default_value_t = 1.0, requires = "push_impulse")]
+        push_weight: f64,
+        /// The scored pushes come only after this time, s (as `sweep --after`).
+        #[arg(long, default_value_t = 5.0, requires = "push_impulse")]
+        push_after: f64,
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
@@ -920,6 +935,10 @@ fn run(cli: Cli) -> Result<(), SimError> {
             out,
             json,
             overrides,
+            push_impulse,
+            push_phases,
+            push_weight,
+            push_after,
             quiet,
             faults,
         } => {
@@ -969,6 +988,12 @@ fn run(cli: Cli) -> Result<(), SimError> {
                 velocity_weight,
                 step_weight,
                 seed,
+                pushes: push_impulse.map(|impulses| PushScoring {
+                    impulses,
+                    phases: push_phases,
+                    weight: push_weight,
+                    after: push_after,
+                }),
             };
             let pool = thread_pool(threads)?;
             let result = tune(&robot, &settings, &pool, !quiet)?;
@@ -1001,6 +1026,15 @@ fn run(cli: Cli) -> Result<(), SimError> {
                 result.baseline.runs,
                 result.evaluations * (result.best.runs as u64)
             );
+            if settings.pushes.is_some() {
+                println!(
+                    "pushes survived: best {} of {} vs the robot's own {} of {}",
+                    result.best.pushes_survived,
+                    result.best.pushes,
+                    result.baseline.pushes_survived,
+                    result.baseline.pushes
+                );
+            }
             for (p, v) in result.settings.parameters.iter().zip(&result.best.values) {
                 println!("  {} = {} (was {})", p.name, *v as f32, p.start as f32);
             }

@@ -327,7 +327,8 @@ pub struct Sweep {
     pub faults: crate::faults::FaultConfig,
 }
 
-fn phase_of(k: usize, n: usize) -> f64 {
+/// The gait phase of index `k` of `n` evenly spread ones: −π + 2πk/n, rad.
+pub fn phase_of(k: usize, n: usize) -> f64 {
     -core::f64::consts::PI + core::f64::consts::TAU * k as f64 / n as f64
 }
 

@@ -24,11 +24,23 @@
 //! (found by the first tuning run). Turning is not in the score (the reference has no
 //! yaw speed model).
 //!
+//! **Pushes** (`--push-impulse`, optional; [`PushScoring`]): every seed × command is
+//! also pushed, one run per push, in the four directions of a sweep
+//! ([`crate::push::DIRECTIONS`]) at N evenly spread gait phases (the sweep's phases,
+//! −π + 2πk/N), at each of the given impulses, and the score adds `w_p` (default 1) times the
+//! fraction of those runs that fell (before or within the observation window after
+//! the push, or never reached the trigger). The walk to each phase's trigger is
+//! simulated once and continued for the four directions ([`crate::push::PausedPush`]).
+//! This is what tunes the controller *for* push recovery; it is a search, not the
+//! paper's fit, and what it returns is reported as tuned.
+//!
 //! Reproducibility: CMA-ES samples serially from `cmaes`' seeded generator; the
 //! rollouts of a generation run in parallel (rayon) and each depends only on its
 //! candidate and seed, so a seed gives the same result on any number of threads.
 
 use crate::error::SimError;
+use crate::pulse::{Push, Trigger};
+use crate::push::{DIRECTIONS, PausedPush};
 use crate::robot::Robot;
 use crate::sim::Scenario;
 use crate::survey::{progress_bar, reference_step_frequency, reference_velocity, rollout};
@@ -108,6 +120,73 @@ pub struct TuneSettings {
     pub step_weight: f64,
     /// CMA-ES seed.
     pub seed: u64,
+    /// Pushes every candidate is also scored on (`None`: undisturbed walking only).
+    pub pushes: Option<PushScoring>,
+}
+
+/// The pushes of a tuning score (see the module docs).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PushScoring {
+    /// The impulses, N·s: every direction × phase is pushed at each (a pulse of 0.1 s,
+    /// observed 5 s: [`Push::new`]).
+    pub impulses: Vec<f64>,
+    /// Evenly spread gait phases per direction.
+    pub phases: usize,
+    /// Weight of the fraction of pushed runs that fell.
+    pub weight: f64,
+    /// Pushes only after this time, s (as a sweep's `--after`).
+    pub after: f64,
+}
+
+impl PushScoring {
+    /// Checks the values a command line gives; the error names the flag.
+    pub fn validate(&self) -> Result<(), SimError> {
+        let bad = |m: String| Err(SimError::Scenario(m));
+        if self.impulses.is_empty() || self.impulses.len() > 100 {
+            return bad(format!(
+                "--push-impulse: {} impulses, must be 1 to 100",
+                self.impulses.len()
+            ));
+        }
+        for impulse in &self.impulses {
+            if !(impulse.is_finite() && *impulse > 0.0 && *impulse <= 1000.0) {
+                return bad(format!(
+                    "--push-impulse = {impulse}: must lie within (0, 1000] N·s"
+                ));
+            }
+        }
+        if !(1..=100).contains(&self.phases) {
+            return bad(format!(
+                "--push-phases = {}: must lie within [1, 100]",
+                self.phases
+            ));
+        }
+        if !(self.weight.is_finite() && (0.0..=1000.0).contains(&self.weight)) {
+            return bad(format!(
+                "--push-weight = {}: must lie within [0, 1000]",
+                self.weight
+            ));
+        }
+        self.push(0.0, self.impulses[0], 0).validate()
+    }
+
+    /// Pushed runs per seed × command.
+    pub fn runs(&self) -> usize {
+        self.impulses.len() * self.phases * DIRECTIONS.len()
+    }
+
+    /// The push pointing `direction_deg` at `impulse` N·s at phase `k` of
+    /// [`Self::phases`].
+    pub fn push(&self, direction_deg: f64, impulse: f64, k: usize) -> Push {
+        Push::new(
+            direction_deg,
+            impulse,
+            Trigger::Phase {
+                phase: crate::push::phase_of(k, self.phases),
+                after: self.after,
+            },
+        )
+    }
 }
 
 /// A scored candidate.
@@ -121,6 +200,10 @@ pub struct Candidate {
     pub survived: usize,
     /// Runs.
     pub runs: usize,
+    /// Pushed runs that did not fall (0 without [`TuneSettings::pushes`]).
+    pub pushes_survived: usize,
+    /// Pushed runs.
+    pub pushes: usize,
 }
 
 /// One generation's best.
@@ -330,18 +413,24 @@ pub fn candidate_values(parameters: &[Parameter], z: &[f64]) -> (Vec<f64>, f64) 
 pub fn score(robot: &Robot, settings: &TuneSettings, values: &[f64]) -> Candidate {
     let names: Vec<String> = settings.parameters.iter().map(|p| p.name.clone()).collect();
     let runs = settings.seeds.len() * settings.commands.len();
+    let pushes = settings
+        .pushes
+        .as_ref()
+        .map_or(0, |p| p.phases * DIRECTIONS.len() * runs);
     let invalid = Candidate {
         values: values.to_vec(),
         score: INVALID_SCORE,
         survived: 0,
         runs,
+        pushes_survived: 0,
+        pushes,
     };
     let Ok(config) = with_parameters(&robot.config, &names, values) else {
         return invalid;
     };
     let mut candidate = robot.clone();
     candidate.config = config;
-    let (mut total, mut survived) = (0.0, 0);
+    let (mut total, mut survived, mut pushes_survived) = (0.0, 0, 0);
     for command in &settings.commands {
         let reference = reference_velocity(&candidate.config, *command);
         let f_ref = reference_step_frequency(&candidate.config, *command);
@@ -362,9 +451,19 @@ pub fn score(robot: &Robot, settings: &TuneSettings, values: &[f64]) -> Candidat
                 + settings.velocity_weight * libm::sqrt(ex * ex + ey * ey)
                 + settings.step_weight * step_error;
             survived += usize::from(!r.fell);
+            if let Some(p) = &settings.pushes {
+                let Ok(n) = pushed_survivors(&candidate, p, *command, settings.closed_loop, *seed)
+                else {
+                    return invalid;
+                };
+                pushes_survived += n;
+            }
         }
     }
-    let score = total / runs.max(1) as f64;
+    let mut score = total / runs.max(1) as f64;
+    if let Some(p) = &settings.pushes {
+        score += p.weight * (pushes - pushes_survived) as f64 / pushes.max(1) as f64;
+    }
     Candidate {
         values: values.to_vec(),
         score: if score.is_finite() {
@@ -374,7 +473,41 @@ pub fn score(robot: &Robot, settings: &TuneSettings, values: &[f64]) -> Candidat
         },
         survived,
         runs,
+        pushes_survived,
+        pushes,
     }
+}
+
+/// How many of the pushes of `scoring` (every impulse × direction × phase) `robot` survives
+/// walking at `command`: a run that falls at any time, or whose trigger never comes,
+/// counts as fallen.
+pub fn pushed_survivors(
+    robot: &Robot,
+    scoring: &PushScoring,
+    command: [f32; 3],
+    closed_loop: bool,
+    seed: u64,
+) -> Result<usize, SimError> {
+    let mut survivors = 0;
+    for k in 0..scoring.phases {
+        let paused = PausedPush::new(
+            robot,
+            command,
+            closed_loop,
+            &scoring.push(0.0, scoring.impulses[0], k),
+            seed,
+        )?;
+        if !paused.triggered() {
+            continue;
+        }
+        for impulse in &scoring.impulses {
+            for (_, direction) in DIRECTIONS {
+                let (outcome, _) = paused.finish(direction, *impulse)?;
+                survivors += usize::from(!outcome.fell);
+            }
+        }
+    }
+    Ok(survivors)
 }
 
 /// Runs CMA-ES on `pool`.
@@ -395,6 +528,9 @@ pub fn tune(
             walk.stand_time + walk.startup_time,
             settings.duration
         )));
+    }
+    if let Some(p) = &settings.pushes {
+        p.validate()?;
     }
     if settings.seeds.is_empty() || settings.commands.is_empty() || settings.parameters.is_empty() {
         return Err(SimError::Scenario(
@@ -531,6 +667,19 @@ pub fn best_config_toml(result: &TuneResult, command_line: &str) -> String {
         head.push_str(&format!(" {} = {};", p.name, p.start as f32));
     }
     head.push('\n');
+    if let Some(p) = &result.settings.pushes {
+        head.push_str(&format!(
+            "# Pushes (weight {}): {:?} N·s in 4 directions x {} phases after {} s per run; survived: best {} of {}, the robot's own values {} of {}.\n",
+            p.weight,
+            p.impulses,
+            p.phases,
+            p.after,
+            result.best.pushes_survived,
+            result.best.pushes,
+            result.baseline.pushes_survived,
+            result.baseline.pushes,
+        ));
+    }
     if changed == 0 {
         head.push_str(
             "# No candidate scored better than the robot's own values: nothing to change.\n",

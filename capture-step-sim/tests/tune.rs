@@ -1,14 +1,17 @@
 //! `tune`: CMA-ES on a tiny budget writes a partial config that loads, reproducibly
-//! from its seed; bad parameter names are errors naming them.
+//! from its seed; bad parameter names are errors naming them; pushes in the score count
+//! as plain push runs do.
 #![cfg(feature = "mujoco")]
 
 mod common;
 
 use capture_step_sim::Robot;
+use capture_step_sim::push::{DIRECTIONS, push_run};
 use capture_step_sim::survey::thread_pool;
 use capture_step_sim::tune::{
-    BOUND_PENALTY, INVALID_SCORE, Parameter, TuneSettings, apply_overrides, best_config_toml,
-    candidate_values, get_parameter, parse_parameters, tune, with_parameters,
+    BOUND_PENALTY, INVALID_SCORE, Parameter, PushScoring, TuneSettings, apply_overrides,
+    best_config_toml, candidate_values, get_parameter, parse_parameters, pushed_survivors, score,
+    tune, with_parameters,
 };
 
 fn settings(robot: &Robot) -> TuneSettings {
@@ -28,6 +31,7 @@ fn settings(robot: &Robot) -> TuneSettings {
         velocity_weight: 5.0,
         step_weight: 1.0,
         seed: 7,
+        pushes: None,
     }
 }
 
@@ -181,5 +185,126 @@ fn bounds_parse_and_project_candidates_into_the_box() {
             e.contains("motion.swing_lift_height") && e.contains(needle),
             "{entry}: {e}"
         );
+    }
+}
+
+/// `tune --push-impulse`: the pushes of a score are counted as plain push runs from
+/// t = 0 count them (the score pauses each phase's walk at its trigger and continues
+/// it per direction), a small push is survived and a huge one is not, and the score
+/// adds the weight times the fraction that fell.
+#[test]
+fn pushes_in_the_score_recount_with_plain_push_runs() {
+    let kid = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/kid-size");
+    let robot = Robot::load(&kid).expect("loads");
+    let seed = 4;
+    for (impulse, expected) in [(0.25, 8), (6.0, 0)] {
+        let scoring = PushScoring {
+            impulses: vec![impulse],
+            phases: 2,
+            weight: 2.0,
+            after: 3.0,
+        };
+        scoring.validate().expect("valid");
+        let mut plain = 0;
+        for k in 0..scoring.phases {
+            for (_, direction) in DIRECTIONS {
+                let (outcome, _) = push_run(
+                    &robot,
+                    [0.0; 3],
+                    true,
+                    &scoring.push(direction, impulse, k),
+                    seed,
+                )
+                .expect("runs");
+                assert!(outcome.applied.is_some(), "the push came");
+                plain += usize::from(!outcome.fell);
+            }
+        }
+        let counted = pushed_survivors(&robot, &scoring, [0.0; 3], true, seed).expect("counts");
+        assert_eq!(counted, plain, "{impulse} N·s");
+        assert_eq!(counted, expected, "{impulse} N·s");
+
+        let params = ["footstep.latency".to_string()];
+        let mut s = TuneSettings {
+            parameters: parse_parameters(&robot.config, &params).expect("parameters"),
+            commands: vec![[0.0, 0.0, 0.0]],
+            seeds: vec![seed],
+            duration: 5.5,
+            closed_loop: true,
+            generations: 1,
+            population: Some(2),
+            sigma: 0.5,
+            velocity_weight: 5.0,
+            step_weight: 1.0,
+            seed: 1,
+            pushes: None,
+        };
+        let start = [robot.config.footstep.latency as f64];
+        let walking = score(&robot, &s, &start);
+        assert_eq!((walking.pushes, walking.pushes_survived), (0, 0));
+        s.pushes = Some(scoring.clone());
+        let pushed = score(&robot, &s, &start);
+        assert_eq!((pushed.pushes, pushed.pushes_survived), (8, counted));
+        let fell = (8 - counted) as f64 / 8.0;
+        assert!(
+            (pushed.score - walking.score - 2.0 * fell).abs() < 1e-12,
+            "{} = {} + 2 × {fell}",
+            pushed.score,
+            walking.score
+        );
+    }
+    // Several impulses: each direction × phase at each.
+    let both = PushScoring {
+        impulses: vec![0.25, 6.0],
+        phases: 2,
+        weight: 2.0,
+        after: 3.0,
+    };
+    assert_eq!(both.runs(), 16);
+    assert_eq!(
+        pushed_survivors(&robot, &both, [0.0; 3], true, seed).expect("counts"),
+        8
+    );
+    // Bad push settings are errors naming the flag.
+    for (scoring, flag) in [
+        (
+            PushScoring {
+                impulses: vec![],
+                phases: 4,
+                weight: 1.0,
+                after: 5.0,
+            },
+            "--push-impulse",
+        ),
+        (
+            PushScoring {
+                impulses: vec![1.0, f64::NAN],
+                phases: 4,
+                weight: 1.0,
+                after: 5.0,
+            },
+            "--push-impulse",
+        ),
+        (
+            PushScoring {
+                impulses: vec![1.0],
+                phases: 0,
+                weight: 1.0,
+                after: 5.0,
+            },
+            "--push-phases",
+        ),
+        (
+            PushScoring {
+                impulses: vec![1.0],
+                phases: 4,
+                weight: -1.0,
+                after: 5.0,
+            },
+            "--push-weight",
+        ),
+    ] {
+        let e = scoring.validate().expect_err("invalid").to_string();
+        assert!(e.contains(flag), "{e}");
     }
 }
