@@ -413,10 +413,7 @@ pub fn candidate_values(parameters: &[Parameter], z: &[f64]) -> (Vec<f64>, f64) 
 pub fn score(robot: &Robot, settings: &TuneSettings, values: &[f64]) -> Candidate {
     let names: Vec<String> = settings.parameters.iter().map(|p| p.name.clone()).collect();
     let runs = settings.seeds.len() * settings.commands.len();
-    let pushes = settings
-        .pushes
-        .as_ref()
-        .map_or(0, |p| p.phases * DIRECTIONS.len() * runs);
+    let pushes = settings.pushes.as_ref().map_or(0, |p| p.runs() * runs);
     let invalid = Candidate {
         values: values.to_vec(),
         score: INVALID_SCORE,

@@ -265,6 +265,27 @@ fn pushes_in_the_score_recount_with_plain_push_runs() {
         pushed_survivors(&robot, &both, [0.0; 3], true, seed).expect("counts"),
         8
     );
+    let mut s = TuneSettings {
+        parameters: parse_parameters(&robot.config, &["footstep.latency".to_string()])
+            .expect("parameters"),
+        commands: vec![[0.0, 0.0, 0.0]],
+        seeds: vec![seed],
+        duration: 5.5,
+        closed_loop: true,
+        generations: 1,
+        population: Some(2),
+        sigma: 0.5,
+        velocity_weight: 5.0,
+        step_weight: 1.0,
+        seed: 1,
+        pushes: Some(both),
+    };
+    let start = [robot.config.footstep.latency as f64];
+    let pushed = score(&robot, &s, &start);
+    assert_eq!((pushed.pushes, pushed.pushes_survived), (16, 8));
+    s.pushes = None;
+    let walking = score(&robot, &s, &start);
+    assert!((pushed.score - walking.score - 2.0 * 0.5).abs() < 1e-12);
     // Bad push settings are errors naming the flag.
     for (scoring, flag) in [
         (
