@@ -1,7 +1,8 @@
 //! The second robot (`robots/kid-size`: half the leg length, 4.67 kg, one XM430-W350 per
 //! joint) runs through the same harness from its own folder, no code change: it loads,
 //! stands, its open-loop gait steps in place and walks slowly forward, and closed loop
-//! (on its tuned, not yet fitted, parameters) it walks forward, backward and sideways.
+//! (on its tuned, not yet fitted, parameters) it walks forward, backward and sideways,
+//! and at issue 8's ±0.5 commands it moves the way it is commanded.
 #![cfg(feature = "mujoco")]
 
 use capture_step_core::JointId;
@@ -66,6 +67,41 @@ fn closed_loop_it_walks_forward_backward_and_sideways() {
         assert!(!s.fell, "{command:?}: {s:?}");
         assert!(s.step_frequency_hz > 3.0, "{command:?}: {s:?}");
     }
+}
+
+#[test]
+fn closed_loop_at_half_speed_it_moves_the_way_it_is_commanded() {
+    // Issue 8's ±0.5 commands. Measured (README, "Ankle feedback on the kid robot"):
+    // at seed 3 over 20 s it moves vx 0.214 and -0.081 m/s at +-0.5 forward (0.088 in
+    // place: it creeps forward), vy 0.115 and -0.032 at +-0.5 sideways, vyaw 0.630 and
+    // -0.637 rad/s turning. The bounds keep about half of each margin.
+    let walk = |command: [f32; 3]| {
+        let result = run_walk(kid_dir(), &Scenario::walk(command, 20.0), 3).expect("runs");
+        let s = result.summary;
+        assert!(!s.fell, "{command:?}: {s:?}");
+        let a = s.achieved;
+        assert!(
+            a.vx.is_finite() && a.vy.is_finite() && a.vyaw.is_finite(),
+            "{command:?}: {a:?}"
+        );
+        a
+    };
+    let in_place = walk([0.0, 0.0, 0.0]);
+    let forward = walk([0.5, 0.0, 0.0]);
+    assert!(
+        forward.vx - in_place.vx > 0.06,
+        "{forward:?} vs {in_place:?}"
+    );
+    let backward = walk([-0.5, 0.0, 0.0]);
+    assert!(backward.vx < -0.04, "{backward:?}");
+    let left = walk([0.0, 0.5, 0.0]);
+    assert!(left.vy > 0.05, "{left:?}");
+    let right = walk([0.0, -0.5, 0.0]);
+    assert!(right.vy < -0.01, "{right:?}");
+    let counter_clockwise = walk([0.0, 0.0, 0.5]);
+    assert!(counter_clockwise.vyaw > 0.3, "{counter_clockwise:?}");
+    let clockwise = walk([0.0, 0.0, -0.5]);
+    assert!(clockwise.vyaw < -0.3, "{clockwise:?}");
 }
 
 #[test]
