@@ -30,7 +30,7 @@
 //! −π + 2πk/N), at each of the given impulses, and the score adds `w_p` (default 1) times the
 //! fraction of those runs that fell (before or within the observation window after
 //! the push, or never reached the trigger). The walk to each phase's trigger is
-//! simulated once and continued for the four directions ([`crate::push::PausedPush`]).
+//! simulated once and continued per impulse and direction ([`crate::push::PausedPush`]).
 //! This is what tunes the controller *for* push recovery; it is a search, not the
 //! paper's fit, and what it returns is reported as tuned.
 //!
