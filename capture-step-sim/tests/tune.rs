@@ -188,6 +188,36 @@ fn bounds_parse_and_project_candidates_into_the_box() {
     }
 }
 
+/// Settings that score the kid robot in place closed loop on `seed` for 5.5 s, tuning
+/// only the latency, with `pushes`.
+fn in_place_settings(robot: &Robot, seed: u64, pushes: Option<PushScoring>) -> TuneSettings {
+    TuneSettings {
+        parameters: parse_parameters(&robot.config, &["footstep.latency".to_string()])
+            .expect("parameters"),
+        commands: vec![[0.0, 0.0, 0.0]],
+        seeds: vec![seed],
+        duration: 5.5,
+        closed_loop: true,
+        generations: 1,
+        population: Some(2),
+        sigma: 0.5,
+        velocity_weight: 5.0,
+        step_weight: 1.0,
+        seed: 1,
+        pushes,
+    }
+}
+
+/// Pushes at `impulses`, two phases, weight 2, after 3 s.
+fn two_phase_scoring(impulses: Vec<f64>) -> PushScoring {
+    PushScoring {
+        impulses,
+        phases: 2,
+        weight: 2.0,
+        after: 3.0,
+    }
+}
+
 /// `tune --push-impulse`: the pushes of a score are counted as plain push runs from
 /// t = 0 count them (the score pauses each phase's walk at its trigger and continues
 /// it per direction), a small push is survived and a huge one is not, and the score
@@ -197,13 +227,11 @@ fn pushes_in_the_score_recount_with_plain_push_runs() {
     let kid = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/kid-size");
     let robot = Robot::load(&kid).expect("loads");
     let seed = 4;
+    let start = [robot.config.footstep.latency as f64];
+    let walking = score(&robot, &in_place_settings(&robot, seed, None), &start);
+    assert_eq!((walking.pushes, walking.pushes_survived), (0, 0));
     for (impulse, expected) in [(0.25, 8), (6.0, 0)] {
-        let scoring = PushScoring {
-            impulses: vec![impulse],
-            phases: 2,
-            weight: 2.0,
-            after: 3.0,
-        };
+        let scoring = two_phase_scoring(vec![impulse]);
         scoring.validate().expect("valid");
         let mut plain = 0;
         for k in 0..scoring.phases {
@@ -224,26 +252,11 @@ fn pushes_in_the_score_recount_with_plain_push_runs() {
         assert_eq!(counted, plain, "{impulse} N·s");
         assert_eq!(counted, expected, "{impulse} N·s");
 
-        let params = ["footstep.latency".to_string()];
-        let mut s = TuneSettings {
-            parameters: parse_parameters(&robot.config, &params).expect("parameters"),
-            commands: vec![[0.0, 0.0, 0.0]],
-            seeds: vec![seed],
-            duration: 5.5,
-            closed_loop: true,
-            generations: 1,
-            population: Some(2),
-            sigma: 0.5,
-            velocity_weight: 5.0,
-            step_weight: 1.0,
-            seed: 1,
-            pushes: None,
-        };
-        let start = [robot.config.footstep.latency as f64];
-        let walking = score(&robot, &s, &start);
-        assert_eq!((walking.pushes, walking.pushes_survived), (0, 0));
-        s.pushes = Some(scoring.clone());
-        let pushed = score(&robot, &s, &start);
+        let pushed = score(
+            &robot,
+            &in_place_settings(&robot, seed, Some(scoring)),
+            &start,
+        );
         assert_eq!((pushed.pushes, pushed.pushes_survived), (8, counted));
         let fell = (8 - counted) as f64 / 8.0;
         assert!(
@@ -254,37 +267,14 @@ fn pushes_in_the_score_recount_with_plain_push_runs() {
         );
     }
     // Several impulses: each direction × phase at each.
-    let both = PushScoring {
-        impulses: vec![0.25, 6.0],
-        phases: 2,
-        weight: 2.0,
-        after: 3.0,
-    };
+    let both = two_phase_scoring(vec![0.25, 6.0]);
     assert_eq!(both.runs(), 16);
     assert_eq!(
         pushed_survivors(&robot, &both, [0.0; 3], true, seed).expect("counts"),
         8
     );
-    let mut s = TuneSettings {
-        parameters: parse_parameters(&robot.config, &["footstep.latency".to_string()])
-            .expect("parameters"),
-        commands: vec![[0.0, 0.0, 0.0]],
-        seeds: vec![seed],
-        duration: 5.5,
-        closed_loop: true,
-        generations: 1,
-        population: Some(2),
-        sigma: 0.5,
-        velocity_weight: 5.0,
-        step_weight: 1.0,
-        seed: 1,
-        pushes: Some(both),
-    };
-    let start = [robot.config.footstep.latency as f64];
-    let pushed = score(&robot, &s, &start);
+    let pushed = score(&robot, &in_place_settings(&robot, seed, Some(both)), &start);
     assert_eq!((pushed.pushes, pushed.pushes_survived), (16, 8));
-    s.pushes = None;
-    let walking = score(&robot, &s, &start);
     assert!((pushed.score - walking.score - 2.0 * 0.5).abs() < 1e-12);
     // Bad push settings are errors naming the flag.
     for (scoring, flag) in [
