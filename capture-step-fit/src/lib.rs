@@ -962,6 +962,22 @@ pub struct Written {
 /// tell fitted parameters from hand-set ones ([`fitted_from`]).
 pub const FITTED_HEADER: &str = "# Fitted by capture-step-fit from ";
 
+/// The configuration keys (TOML paths) whose values the fit sets ([`fitted_config`],
+/// [`scale_swing_gains`]); every other key of a fitted file is its base's. A file layered
+/// on top of a fitted one keeps the pendulum fitted only if it sets none of these.
+pub const FITTED_KEYS: [&str; 10] = [
+    "footstep.pendulum_constant",
+    "footstep.sagittal_pendulum_constant",
+    "footstep.lateral_apex_distance",
+    "footstep.min_lateral_exchange",
+    "footstep.max_lateral_exchange",
+    "footstep.sagittal_exchange",
+    "estimation.com_offset_x",
+    "estimation.com_offset_y",
+    "motion.sagittal_swing_gain",
+    "motion.lateral_swing_gain",
+];
+
 /// The logs a configuration file's text was fitted from (as its first line names them),
 /// or `None` if the text was not written by the fit.
 pub fn fitted_from(text: &str) -> Option<&str> {

@@ -101,9 +101,10 @@ enum Cmd {
         /// Write SVG plots (top view, time traces, Fig. 5-style CoM) into this folder.
         #[arg(long)]
         plot: Option<PathBuf>,
-        /// A partial config.toml applied on top of the robot's (e.g. what `tune` wrote).
+        /// A partial config.toml applied on top of the robot's (e.g. what `tune` or `fit`
+        /// wrote); repeat the flag to layer several, each on top of the one before.
         #[arg(long)]
-        overrides: Option<PathBuf>,
+        overrides: Vec<PathBuf>,
         #[command(flatten)]
         faults: FaultArgs,
     },
@@ -130,9 +131,10 @@ enum Cmd {
         /// Write the survey (summary + every run) as JSON here.
         #[arg(long)]
         json: Option<PathBuf>,
-        /// A partial config.toml applied on top of the robot's.
+        /// A partial config.toml applied on top of the robot's; repeat the flag to layer
+        /// several, each on top of the one before.
         #[arg(long)]
-        overrides: Option<PathBuf>,
+        overrides: Vec<PathBuf>,
         #[command(flatten)]
         faults: FaultArgs,
         /// No progress bar.
@@ -189,9 +191,10 @@ enum Cmd {
         /// feature and ffmpeg.
         #[arg(long)]
         video: Option<PathBuf>,
-        /// A partial config.toml applied on top of the robot's.
+        /// A partial config.toml applied on top of the robot's; repeat the flag to layer
+        /// several, each on top of the one before.
         #[arg(long)]
-        overrides: Option<PathBuf>,
+        overrides: Vec<PathBuf>,
         #[command(flatten)]
         faults: FaultArgs,
     },
@@ -246,9 +249,10 @@ enum Cmd {
         /// Write survival against impulse per direction (SVG) into this folder.
         #[arg(long)]
         plot: Option<PathBuf>,
-        /// A partial config.toml applied on top of the robot's.
+        /// A partial config.toml applied on top of the robot's; repeat the flag to layer
+        /// several, each on top of the one before.
         #[arg(long)]
-        overrides: Option<PathBuf>,
+        overrides: Vec<PathBuf>,
         #[command(flatten)]
         faults: FaultArgs,
         /// No progress bar.
@@ -291,9 +295,10 @@ enum Cmd {
         /// Write the stability maps (SVG) into this folder.
         #[arg(long)]
         plot: Option<PathBuf>,
-        /// A partial config.toml applied on top of the robot's.
+        /// A partial config.toml applied on top of the robot's; repeat the flag to layer
+        /// several, each on top of the one before.
         #[arg(long)]
-        overrides: Option<PathBuf>,
+        overrides: Vec<PathBuf>,
         #[command(flatten)]
         faults: FaultArgs,
         /// No progress bar.
@@ -349,9 +354,10 @@ enum Cmd {
         /// Write the whole result (settings, baseline, best, history) as JSON here.
         #[arg(long)]
         json: Option<PathBuf>,
-        /// A partial config.toml applied on top of the robot's before tuning.
+        /// A partial config.toml applied on top of the robot's before tuning; repeat the
+        /// flag to layer several, each on top of the one before.
         #[arg(long)]
-        overrides: Option<PathBuf>,
+        overrides: Vec<PathBuf>,
         /// Also score pushes of these impulses, N·s (`I` or `I,I,…`): per seed ×
         /// command, each impulse in the four directions at `--push-phases` gait phases;
         /// the score adds `--push-weight` × the fraction that fell.
@@ -524,15 +530,14 @@ fn encode<T: serde::Serialize>(value: &T) -> Result<String, SimError> {
 
 fn load_robot(
     dir: &std::path::Path,
-    overrides: Option<&std::path::Path>,
+    overrides: &[PathBuf],
     faults: &FaultArgs,
 ) -> Result<Robot, SimError> {
     let faults = faults.resolve()?;
-    let robot = Robot::load(dir)?;
-    let robot = match overrides {
-        Some(path) => apply_overrides(&robot, path)?,
-        None => robot,
-    };
+    let mut robot = Robot::load(dir)?;
+    for path in overrides {
+        robot = apply_overrides(&robot, path)?;
+    }
     robot.with_faults(&faults)
 }
 
@@ -585,7 +590,7 @@ fn run(cli: Cli) -> Result<(), SimError> {
             overrides,
             faults,
         } => {
-            let robot = load_robot(&robot, overrides.as_deref(), &faults)?;
+            let robot = load_robot(&robot, &overrides, &faults)?;
             let schedule = match (&schedule, &schedule_file) {
                 (Some(text), _) => Some(Schedule::parse(text)?),
                 (None, Some(path)) => Some(Schedule::load(path)?),
@@ -686,7 +691,7 @@ fn run(cli: Cli) -> Result<(), SimError> {
             faults,
             quiet,
         } => {
-            let robot = load_robot(&robot, overrides.as_deref(), &faults)?;
+            let robot = load_robot(&robot, &overrides, &faults)?;
             let commands = parse_commands(&commands).map_err(SimError::Scenario)?;
             let seeds = parse_seeds(&seeds).map_err(SimError::Scenario)?;
             let pool = thread_pool(threads)?;
@@ -734,7 +739,7 @@ fn run(cli: Cli) -> Result<(), SimError> {
             faults,
         } => {
             let robot_dir = robot;
-            let robot = load_robot(&robot_dir, overrides.as_deref(), &faults)?;
+            let robot = load_robot(&robot_dir, &overrides, &faults)?;
             let trigger = match (at, phase) {
                 (Some(t), _) => Trigger::At(t),
                 (None, Some(phase)) => Trigger::Phase { phase, after },
@@ -818,7 +823,7 @@ fn run(cli: Cli) -> Result<(), SimError> {
             quiet,
         } => {
             let robot_dir = robot;
-            let robot = load_robot(&robot_dir, overrides.as_deref(), &faults)?;
+            let robot = load_robot(&robot_dir, &overrides, &faults)?;
             let settings = SweepSettings {
                 command,
                 phases,
@@ -836,7 +841,7 @@ fn run(cli: Cli) -> Result<(), SimError> {
             let wall = std::time::Instant::now();
             let result = sweep(&robot, &settings, &pool, !quiet)?;
             let wall = wall.elapsed().as_secs_f64();
-            let provenance = Provenance::of(&robot_dir.join("config.toml"), overrides.as_deref());
+            let provenance = Provenance::of(&robot_dir.join("config.toml"), &overrides);
             let summary = sweep_summary(&robot.name, &result, &provenance);
             let line = serde_json::to_string_pretty(&summary)
                 .map_err(|e| SimError::Scenario(format!("cannot encode the result: {e}")))?;
@@ -878,7 +883,7 @@ fn run(cli: Cli) -> Result<(), SimError> {
             faults,
             quiet,
         } => {
-            let robot = load_robot(&robot, overrides.as_deref(), &faults)?;
+            let robot = load_robot(&robot, &overrides, &faults)?;
             let settings = StatsSettings {
                 command,
                 pushes,
@@ -942,7 +947,7 @@ fn run(cli: Cli) -> Result<(), SimError> {
             quiet,
             faults,
         } => {
-            let robot = load_robot(&robot, overrides.as_deref(), &faults)?;
+            let robot = load_robot(&robot, &overrides, &faults)?;
             let params = if params.is_empty() {
                 DEFAULT_PARAMETERS
                     .iter()

@@ -753,36 +753,64 @@ pub fn push_stats(
 pub struct Provenance {
     /// The robot's configuration file.
     pub config: String,
-    /// The overrides applied on top of it, if any.
+    /// The overrides applied on top of it, in order, joined by `" + "`; `None` if none.
     pub overrides: Option<String>,
-    /// Whether the pendulum parameters are fitted: the overrides (or else the
-    /// configuration) were written by `capture-step-sim fit`, as their first line says
-    /// ([`capture_step_fit::fitted_from`]). The shipped robots' are hand-tuned.
+    /// Whether the pendulum parameters are fitted: the last layer (the configuration,
+    /// then each override) written by `capture-step-sim fit`, as its first line says
+    /// ([`capture_step_fit::fitted_from`]), and no layer after it sets one of the
+    /// fitted keys ([`capture_step_fit::FITTED_KEYS`]). The shipped robots' are
+    /// hand-tuned.
     pub fitted: bool,
     /// The logs they were fitted from, as that line names them.
     pub fitted_from: Option<String>,
 }
 
 impl Provenance {
-    /// The provenance of a robot's `config` file with optional `overrides` on top,
-    /// from the files' first lines. The overrides decide if they set anything fitted;
-    /// an unreadable file (already loaded once, so unlikely) counts as not fitted.
-    pub fn of(config: &std::path::Path, overrides: Option<&std::path::Path>) -> Self {
-        let fitted_from = |path: &std::path::Path| {
-            std::fs::read_to_string(path)
-                .ok()
-                .and_then(|text| capture_step_fit::fitted_from(&text).map(str::to_owned))
-        };
-        let from = overrides
-            .and_then(fitted_from)
-            .or_else(|| fitted_from(config));
+    /// The provenance of a robot's `config` file with `overrides` layered on top, in
+    /// order, from the files' first lines and keys. A fitted layer makes the pendulum
+    /// fitted; a later layer that sets a fitted key (or that cannot be read or parsed,
+    /// although it was loaded once, so unlikely) makes it hand-set again.
+    pub fn of(config: &std::path::Path, overrides: &[std::path::PathBuf]) -> Self {
+        let mut from: Option<String> = None;
+        for path in std::iter::once(config).chain(overrides.iter().map(|p| p.as_path())) {
+            let text = std::fs::read_to_string(path).ok();
+            if let Some(logs) = text.as_deref().and_then(capture_step_fit::fitted_from) {
+                from = Some(logs.to_owned());
+            } else if text.as_deref().is_none_or(sets_fitted_key) {
+                from = None;
+            }
+        }
+        let overrides = (!overrides.is_empty()).then(|| {
+            overrides
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(" + ")
+        });
         Provenance {
             config: config.display().to_string(),
-            overrides: overrides.map(|p| p.display().to_string()),
+            overrides,
             fitted: from.is_some(),
             fitted_from: from,
         }
     }
+}
+
+/// Whether a configuration file's text sets one of [`capture_step_fit::FITTED_KEYS`]
+/// (text that is not TOML counts as setting them).
+fn sets_fitted_key(text: &str) -> bool {
+    let Ok(table) = text.parse::<toml::Table>() else {
+        return true;
+    };
+    capture_step_fit::FITTED_KEYS.iter().any(|key| {
+        let mut value: Option<&toml::Value> = None;
+        let mut current = Some(&table);
+        for part in key.split('.') {
+            value = current.and_then(|t| t.get(part));
+            current = value.and_then(toml::Value::as_table);
+        }
+        value.is_some()
+    })
 }
 
 /// The `sweep --json` summary: exactly the keys `front`, `back`, `left`, `right` (each

@@ -641,7 +641,7 @@ pub fn best_config_toml(result: &TuneResult, command_line: &str) -> String {
         body.push('\n');
     }
     let mut head = format!(
-        "# Tuned by `capture-step-sim tune` (CMA-ES, seed {}), robot `{}`.\n# Command: {}\n# Score (lower is better; mean over seeds {:?} x commands {:?}, {} s each, {}): best {:.4} ({} of {} runs survived), the robot's own values {:.4} ({} of {}).\n# Only the tuned parameters; apply on top of the robot's config.toml (`walk --overrides FILE`), or copy them into it.\n# Previous values:",
+        "# Tuned by `capture-step-sim tune` (CMA-ES, seed {}), robot `{}`.\n# Command: {}\n# Score (lower is better; mean over seeds {:?} x commands {:?}, {} s each, {}): best {:.4} ({} of {} runs survived), the robot's own values {:.4} ({} of {}).\n# Only the tuned parameters; apply on top of the robot's config.toml and the command's --overrides, if any (`walk [--overrides THOSE] --overrides FILE`), or copy them into it.\n# Previous values:",
         result.settings.seed,
         result.robot,
         command_line,

@@ -474,9 +474,9 @@ fn the_parameters_provenance_is_read_from_the_files_first_lines() {
     )
     .expect("write");
     std::fs::write(&by_hand, "# Fitted values, edited by hand\n[footstep]\n").expect("write");
-    let p = Provenance::of(&config, None);
+    let p = Provenance::of(&config, &[]);
     assert!(!p.fitted && p.fitted_from.is_none() && p.overrides.is_none());
-    let p = Provenance::of(&config, Some(&fitted));
+    let p = Provenance::of(&config, std::slice::from_ref(&fitted));
     assert!(p.fitted);
     assert_eq!(p.fitted_from.as_deref(), Some("logs/a.csv, logs/b.csv"));
     assert_eq!(
@@ -485,6 +485,42 @@ fn the_parameters_provenance_is_read_from_the_files_first_lines() {
     );
     // A hand-written file is not fitted, whatever its comment says; a fitted robot
     // configuration without overrides is.
-    assert!(!Provenance::of(&config, Some(&by_hand)).fitted);
-    assert!(Provenance::of(&fitted, None).fitted);
+    assert!(!Provenance::of(&config, std::slice::from_ref(&by_hand)).fitted);
+    assert!(Provenance::of(&fitted, &[]).fitted);
+    // Layers: a file on top of the fitted one that sets none of the fitted keys (here
+    // footstep-control values, as `tune` writes them) keeps the pendulum fitted; one
+    // that sets a fitted key, in any section, makes it hand-set again; a fitted layer
+    // after it makes it fitted again.
+    let footstep_only = dir.path().join("footstep-only.toml");
+    std::fs::write(
+        &footstep_only,
+        "# Tuned by `capture-step-sim tune`\n[footstep]\nlatency = 0.04\n\n[footstep.zmp_bounds]\ny_min = -0.02\n",
+    )
+    .expect("write");
+    let p = Provenance::of(&config, &[fitted.clone(), footstep_only.clone()]);
+    assert!(p.fitted);
+    assert_eq!(
+        p.overrides,
+        Some(format!(
+            "{} + {}",
+            fitted.display(),
+            footstep_only.display()
+        ))
+    );
+    for (name, text) in [
+        ("sets-c.toml", "[footstep]\npendulum_constant = 9.0\n"),
+        ("sets-offset.toml", "[estimation]\ncom_offset_x = 0.01\n"),
+        ("sets-gain.toml", "[motion]\nlateral_swing_gain = 1.1\n"),
+    ] {
+        let path = dir.path().join(name);
+        std::fs::write(&path, text).expect("write");
+        assert!(
+            !Provenance::of(&config, &[fitted.clone(), path.clone()]).fitted,
+            "{name}"
+        );
+        assert!(
+            Provenance::of(&config, &[path, fitted.clone()]).fitted,
+            "{name}"
+        );
+    }
 }

@@ -302,3 +302,41 @@ fn bad_input_is_a_clear_error_naming_the_flag() {
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+#[test]
+fn repeated_overrides_are_layered_in_order() {
+    // δ = 0.15 m is valid only on top of a layer that raises ω above it: alone it is an
+    // error naming its file and the field; after the layer that sets ω = 0.2 m it walks.
+    let dir = tempfile::tempdir().expect("temporary folder");
+    let omega = dir.path().join("omega.toml");
+    let delta = dir.path().join("delta.toml");
+    std::fs::write(&omega, "[footstep]\nmax_lateral_exchange = 0.2\n").expect("write");
+    std::fs::write(&delta, "[footstep]\nmin_lateral_exchange = 0.15\n").expect("write");
+    let walk = |layers: &[&std::path::Path]| {
+        let mut c = sim();
+        c.args(["walk", "--robot", &robot(), "--duration", "0.2"]);
+        for layer in layers {
+            c.arg("--overrides").arg(layer);
+        }
+        c.output().expect("runs")
+    };
+    let out = walk(&[&delta]);
+    assert!(!out.status.success());
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        e.contains(&delta.display().to_string()) && e.contains("min_lateral_exchange"),
+        "{e}"
+    );
+    assert!(!e.contains("panicked"), "{e}");
+    let out = walk(&[&delta, &omega]);
+    assert!(
+        !out.status.success(),
+        "the first layer alone is already invalid"
+    );
+    let out = walk(&[&omega, &delta]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
