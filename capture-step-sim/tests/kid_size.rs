@@ -212,3 +212,36 @@ fn state_estimation_from_encoders_and_imu_agrees_with_the_simulated_physics() {
         m.y_m
     );
 }
+
+#[test]
+fn its_tuned_footstep_control_layers_on_a_fit_without_touching_the_fitted_values() {
+    // `tuned/kid-size-one-c-footstep.toml` goes on top of `out/fit/kid-size/one-c.toml`
+    // (README, "Footstep control tuned on the fitted values"). Here the fitted layer is
+    // the robot's own config.toml under the fit's header: the tuned layer must load on
+    // top of it and leave it fitted, i.e. set none of the fitted keys.
+    let tuned = kid_dir().join("../../tuned/kid-size-one-c-footstep.toml");
+    let robot = Robot::load(kid_dir()).expect("loads");
+    let layered = capture_step_sim::tune::apply_overrides(&robot, &tuned).expect("layers");
+    assert_ne!(
+        layered.config.footstep.latency,
+        robot.config.footstep.latency
+    );
+    assert_eq!(
+        layered.config.footstep.pendulum_constant,
+        robot.config.footstep.pendulum_constant
+    );
+    let dir = tempfile::tempdir().expect("temporary folder");
+    let fitted = dir.path().join("one-c.toml");
+    let config = std::fs::read_to_string(kid_dir().join("config.toml")).expect("config");
+    std::fs::write(
+        &fitted,
+        format!(
+            "{}logs/in-place.csv.\n{config}",
+            capture_step_fit::FITTED_HEADER
+        ),
+    )
+    .expect("write");
+    let p =
+        capture_step_sim::push::Provenance::of(&kid_dir().join("config.toml"), &[fitted, tuned]);
+    assert!(p.fitted, "{p:?}");
+}
