@@ -101,10 +101,8 @@ enum Cmd {
         /// Write SVG plots (top view, time traces, Fig. 5-style CoM) into this folder.
         #[arg(long)]
         plot: Option<PathBuf>,
-        /// A partial config.toml applied on top of the robot's (e.g. what `tune` or `fit`
-        /// wrote); repeat the flag to layer several, each on top of the one before.
-        #[arg(long)]
-        overrides: Vec<PathBuf>,
+        #[command(flatten)]
+        overrides: Overrides,
         #[command(flatten)]
         faults: FaultArgs,
     },
@@ -131,10 +129,8 @@ enum Cmd {
         /// Write the survey (summary + every run) as JSON here.
         #[arg(long)]
         json: Option<PathBuf>,
-        /// A partial config.toml applied on top of the robot's; repeat the flag to layer
-        /// several, each on top of the one before.
-        #[arg(long)]
-        overrides: Vec<PathBuf>,
+        #[command(flatten)]
+        overrides: Overrides,
         #[command(flatten)]
         faults: FaultArgs,
         /// No progress bar.
@@ -191,10 +187,8 @@ enum Cmd {
         /// feature and ffmpeg.
         #[arg(long)]
         video: Option<PathBuf>,
-        /// A partial config.toml applied on top of the robot's; repeat the flag to layer
-        /// several, each on top of the one before.
-        #[arg(long)]
-        overrides: Vec<PathBuf>,
+        #[command(flatten)]
+        overrides: Overrides,
         #[command(flatten)]
         faults: FaultArgs,
     },
@@ -249,10 +243,8 @@ enum Cmd {
         /// Write survival against impulse per direction (SVG) into this folder.
         #[arg(long)]
         plot: Option<PathBuf>,
-        /// A partial config.toml applied on top of the robot's; repeat the flag to layer
-        /// several, each on top of the one before.
-        #[arg(long)]
-        overrides: Vec<PathBuf>,
+        #[command(flatten)]
+        overrides: Overrides,
         #[command(flatten)]
         faults: FaultArgs,
         /// No progress bar.
@@ -295,10 +287,8 @@ enum Cmd {
         /// Write the stability maps (SVG) into this folder.
         #[arg(long)]
         plot: Option<PathBuf>,
-        /// A partial config.toml applied on top of the robot's; repeat the flag to layer
-        /// several, each on top of the one before.
-        #[arg(long)]
-        overrides: Vec<PathBuf>,
+        #[command(flatten)]
+        overrides: Overrides,
         #[command(flatten)]
         faults: FaultArgs,
         /// No progress bar.
@@ -354,10 +344,8 @@ enum Cmd {
         /// Write the whole result (settings, baseline, best, history) as JSON here.
         #[arg(long)]
         json: Option<PathBuf>,
-        /// A partial config.toml applied on top of the robot's before tuning; repeat the
-        /// flag to layer several, each on top of the one before.
-        #[arg(long)]
-        overrides: Vec<PathBuf>,
+        #[command(flatten)]
+        overrides: Overrides,
         /// Also score pushes of these impulses, N·s (`I` or `I,I,…`): per seed ×
         /// command, each impulse in the four directions at `--push-phases` gait phases;
         /// the score adds `--push-weight` × the fraction that fell.
@@ -379,6 +367,16 @@ enum Cmd {
         #[command(flatten)]
         faults: FaultArgs,
     },
+}
+
+/// The `--overrides` files: partial config.toml files applied on top of the robot's, in
+/// the order given (e.g. what `fit`, then `tune`, wrote).
+#[derive(Args, Debug, Clone, Default)]
+struct Overrides {
+    /// A partial config.toml applied on top of the robot's (e.g. what `tune` or `fit`
+    /// wrote); repeat the flag to layer several, each on top of the one before.
+    #[arg(long = "overrides", value_name = "FILE")]
+    files: Vec<PathBuf>,
 }
 
 /// Fault injection (see the README's "Fault injection"): a `--faults` file, and flags
@@ -530,12 +528,12 @@ fn encode<T: serde::Serialize>(value: &T) -> Result<String, SimError> {
 
 fn load_robot(
     dir: &std::path::Path,
-    overrides: &[PathBuf],
+    overrides: &Overrides,
     faults: &FaultArgs,
 ) -> Result<Robot, SimError> {
     let faults = faults.resolve()?;
     let mut robot = Robot::load(dir)?;
-    for path in overrides {
+    for path in &overrides.files {
         robot = apply_overrides(&robot, path)?;
     }
     robot.with_faults(&faults)
@@ -841,7 +839,7 @@ fn run(cli: Cli) -> Result<(), SimError> {
             let wall = std::time::Instant::now();
             let result = sweep(&robot, &settings, &pool, !quiet)?;
             let wall = wall.elapsed().as_secs_f64();
-            let provenance = Provenance::of(&robot_dir.join("config.toml"), &overrides);
+            let provenance = Provenance::of(&robot_dir.join("config.toml"), &overrides.files);
             let summary = sweep_summary(&robot.name, &result, &provenance);
             let line = serde_json::to_string_pretty(&summary)
                 .map_err(|e| SimError::Scenario(format!("cannot encode the result: {e}")))?;

@@ -802,14 +802,11 @@ fn sets_fitted_key(text: &str) -> bool {
     let Ok(table) = text.parse::<toml::Table>() else {
         return true;
     };
+    let root = toml::Value::Table(table);
     capture_step_fit::FITTED_KEYS.iter().any(|key| {
-        let mut value: Option<&toml::Value> = None;
-        let mut current = Some(&table);
-        for part in key.split('.') {
-            value = current.and_then(|t| t.get(part));
-            current = value.and_then(toml::Value::as_table);
-        }
-        value.is_some()
+        key.split('.')
+            .try_fold(&root, |value, part| value.get(part))
+            .is_some()
     })
 }
 
