@@ -3,8 +3,9 @@
 //! (the `gait` variant: C from the step time, ω and σ from the realised footstep), and
 //! the robot then walks closed loop on the fitted values with the footstep-control layer
 //! tuned on them (`tuned/nimbro-op2-class-gait-footstep.toml`, which sets none of the
-//! fitted keys). Without that layer the same fitted values fall: the layer is what the
-//! test is about, and the fall is checked too (capture-step-sim/README.md, "Fitted
+//! fitted keys, with the lateral ZMP off). Without that layer the same fitted values fall,
+//! and so does the layer as the search left it, with its lateral ZMP: the layer is what
+//! the test is about, and both falls are checked too (capture-step-sim/README.md, "Fitted
 //! parameters on the NimbRo-class robot with footstep control tuned on them").
 #![cfg(feature = "mujoco")]
 
@@ -82,12 +83,16 @@ fn walks_closed_loop_on_its_fitted_pendulum_with_the_tuned_footstep_layer() {
         fitted.config.estimation.com_offset_x,
         layered.config.estimation.com_offset_x
     );
-    // Held-out seeds (the layer was tuned on seeds 11 to 14), closed loop, 20 s.
+    // The layer's lateral ZMP is off (docs/paper-notes.md N15).
+    assert_eq!(l.zmp_bounds.y_min, 0.0);
+    assert_eq!(l.zmp_bounds.y_max, 0.0);
+    // Held-out seeds (the layer was tuned on seeds 11 to 14), closed loop, 20 s, at
+    // issue 8's magnitude.
     for (command, seed) in [
         ([0.0, 0.0, 0.0], 3),
-        ([0.2, 0.0, 0.0], 4),
-        ([0.0, 0.2, 0.0], 5),
-        ([0.0, 0.0, -0.2], 6),
+        ([0.5, 0.0, 0.0], 4),
+        ([0.0, 0.5, 0.0], 5),
+        ([0.0, 0.0, -0.5], 6),
     ] {
         let result = run_robot(
             &layered,
@@ -125,6 +130,26 @@ fn walks_closed_loop_on_its_fitted_pendulum_with_the_tuned_footstep_layer() {
             );
         }
     }
+    // The layer as the search left it, before the lateral ZMP bounds were set to 0 and
+    // the rate limit raised to 1 /s: the same walk at 0.5 left on seed 5 falls (measured:
+    // at 18.4 s; over seeds 21 to 50 at 60 s it survives 15 of 30 runs walking left,
+    // the shipped layer 30 of 30).
+    let mut searched = layered.clone();
+    searched.config.footstep.zmp_bounds.y_min = -0.023_605_38;
+    searched.config.footstep.zmp_bounds.y_max = 0.024_609_763;
+    searched.config.motion.amplitude_rate_limit = 0.203_156_17;
+    searched
+        .config
+        .validate()
+        .expect("the searched layer validates");
+    let result = run_robot(
+        &searched,
+        &Scenario::walk([0.0, 0.5, 0.0], 20.0),
+        5,
+        |_, _| Ok(()),
+    )
+    .expect("runs");
+    assert!(result.summary.fell, "{:?}", result.summary);
     // The same fitted values without the layer: the robot falls in place (measured:
     // 6.3–11.0 s over seeds 3–6 in 60 s runs).
     let result = run_robot(
