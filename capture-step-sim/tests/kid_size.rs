@@ -5,6 +5,8 @@
 //! and at issue 8's ±0.5 commands it moves the way it is commanded.
 #![cfg(feature = "mujoco")]
 
+mod common;
+
 use capture_step_core::JointId;
 use capture_step_sim::sim::Scenario;
 use capture_step_sim::{Robot, run_walk};
@@ -232,15 +234,7 @@ fn its_tuned_footstep_control_layers_on_a_fit_without_touching_the_fitted_values
     );
     let dir = tempfile::tempdir().expect("temporary folder");
     let fitted = dir.path().join("one-c.toml");
-    let config = std::fs::read_to_string(kid_dir().join("config.toml")).expect("config");
-    std::fs::write(
-        &fitted,
-        format!(
-            "{}logs/in-place.csv.\n{config}",
-            capture_step_fit::FITTED_HEADER
-        ),
-    )
-    .expect("write");
+    common::write_fitted_layer(&fitted, &kid_dir().join("config.toml"));
     let p =
         capture_step_sim::push::Provenance::of(&kid_dir().join("config.toml"), &[fitted, tuned]);
     assert!(p.fitted, "{p:?}");

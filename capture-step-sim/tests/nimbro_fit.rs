@@ -19,6 +19,11 @@ fn tuned_layer() -> PathBuf {
     common::robot_dir().join("../../tuned/nimbro-op2-class-gait-footstep.toml")
 }
 
+/// A closed-loop walk of 20 s at `command` (V̌x, V̌y, V̌ψ) on `seed`.
+fn walk_20s(robot: &Robot, command: [f32; 3], seed: u64) -> capture_step_sim::sim::WalkResult {
+    run_robot(robot, &Scenario::walk(command, 20.0), seed, |_, _| Ok(())).expect("runs")
+}
+
 /// The `gait` fit of `scripts/fit-robot.sh` on this robot: open loop, seed 3, 30 s in
 /// place, at 0.2 forward, 0.2 left and 0.2 right, then `fit --velocity-delay 0.02
 /// --c-from-step-time --omega-from-footstep --sigma-from-footstep` with the robot's own
@@ -94,13 +99,7 @@ fn walks_closed_loop_on_its_fitted_pendulum_with_the_tuned_footstep_layer() {
         ([0.0, 0.5, 0.0], 5),
         ([0.0, 0.0, -0.5], 6),
     ] {
-        let result = run_robot(
-            &layered,
-            &Scenario::walk(command, 20.0),
-            seed,
-            |_, _| Ok(()),
-        )
-        .expect("runs");
+        let result = walk_20s(&layered, command, seed);
         assert!(
             !result.summary.fell,
             "{command:?}, seed {seed}: {:?}",
@@ -142,22 +141,10 @@ fn walks_closed_loop_on_its_fitted_pendulum_with_the_tuned_footstep_layer() {
         .config
         .validate()
         .expect("the searched layer validates");
-    let result = run_robot(
-        &searched,
-        &Scenario::walk([0.0, 0.5, 0.0], 20.0),
-        5,
-        |_, _| Ok(()),
-    )
-    .expect("runs");
+    let result = walk_20s(&searched, [0.0, 0.5, 0.0], 5);
     assert!(result.summary.fell, "{:?}", result.summary);
     // The same fitted values without the layer: the robot falls in place (measured:
     // 6.3–11.0 s over seeds 3–6 in 60 s runs).
-    let result = run_robot(
-        &fitted,
-        &Scenario::walk([0.0, 0.0, 0.0], 20.0),
-        3,
-        |_, _| Ok(()),
-    )
-    .expect("runs");
+    let result = walk_20s(&fitted, [0.0, 0.0, 0.0], 3);
     assert!(result.summary.fell, "{:?}", result.summary);
 }

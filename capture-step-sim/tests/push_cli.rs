@@ -347,15 +347,7 @@ fn walk_and_survey_json_state_the_parameters_provenance() {
     // the pendulum is fitted (a layer `fit` wrote, no later layer setting a fitted key).
     let dir = tempfile::tempdir().expect("temporary folder");
     let fitted = dir.path().join("fitted.toml");
-    let config = std::fs::read_to_string(common::robot_dir().join("config.toml")).expect("config");
-    std::fs::write(
-        &fitted,
-        format!(
-            "{}logs/in-place.csv.\n{config}",
-            capture_step_fit::FITTED_HEADER
-        ),
-    )
-    .expect("write");
+    common::write_fitted_layer(&fitted, &common::robot_dir().join("config.toml"));
     let by_hand = dir.path().join("by-hand.toml");
     std::fs::write(&by_hand, "[footstep]\npendulum_constant = 12.0\n").expect("write");
     let parameters = |subcommand: &str, layers: &[&std::path::Path]| {

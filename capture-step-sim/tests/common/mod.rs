@@ -20,3 +20,17 @@ pub fn edited_robot(edit: impl Fn(&str, String) -> String) -> tempfile::TempDir 
     }
     dir
 }
+
+/// `config` (a robot's config.toml) written to `path` under the header that `fit` writes,
+/// naming `logs/in-place.csv` as its log: a layer the provenance counts as fitted.
+pub fn write_fitted_layer(path: &Path, config: &Path) {
+    let config = std::fs::read_to_string(config).expect("config");
+    std::fs::write(
+        path,
+        format!(
+            "{}logs/in-place.csv.\n{config}",
+            capture_step_fit::FITTED_HEADER
+        ),
+    )
+    .expect("write");
+}
