@@ -1,9 +1,11 @@
 //! The core's ankle feedback (`[motion.ankle_feedback]`) on the MuJoCo NimbRo-OP2-class
-//! robot: with it the shipped open-loop gait steps at 0.5 forward and in place; with its
+//! robot: with it the shipped open-loop gait steps in place and at 0.5 backward; with its
 //! gains set to zero (the paper's open-loop CPG, nothing else changed) the same gait falls
-//! within seconds (README, "Ankle feedback and the shipped config"). Open-loop runs do
-//! not depend on the sensor noise's seed except through the support detection, so one
-//! seed each.
+//! within seconds (README, "Ankle feedback and the shipped config"; on the gait searched
+//! with sideways commands, shipped since 2026-12-25, it falls at 13.5 s in place and 5.0 s
+//! backward, and survives 0.5 forward and turning, "A gait searched with sideways
+//! commands"). Open-loop runs do not depend on the sensor noise's seed except through the
+//! support detection, so one seed each.
 #![cfg(feature = "mujoco")]
 
 mod common;
@@ -33,7 +35,7 @@ fn open_loop(command: [f32; 3], duration: f64) -> Scenario {
 #[test]
 fn the_open_loop_gait_steps_with_the_ankle_feedback_and_falls_without() {
     let off = without_ankle_feedback();
-    for command in [[0.5, 0.0, 0.0], [-0.5, 0.0, 0.0]] {
+    for command in [[0.0, 0.0, 0.0], [-0.5, 0.0, 0.0]] {
         let scenario = open_loop(command, 15.0);
         let with = run_walk(common::robot_dir(), &scenario, 3).expect("runs");
         assert!(!with.summary.fell, "{command:?} with: {:?}", with.summary);

@@ -3,10 +3,14 @@
 //! (the `gait` variant: C from the step time, ω and σ from the realised footstep), and
 //! the robot then walks closed loop on the fitted values with the footstep-control layer
 //! tuned on them (`tuned/nimbro-op2-class-gait-footstep.toml`, which sets none of the
-//! fitted keys, with the lateral ZMP off). Without that layer the same fitted values fall,
-//! and so does the layer as the search left it, with its lateral ZMP: the layer is what
-//! the test is about, and both falls are checked too (capture-step-sim/README.md, "Fitted
-//! parameters on the NimbRo-class robot with footstep control tuned on them").
+//! fitted keys, with the lateral ZMP off). Without that layer the same fitted values fall:
+//! the layer is what the test is about, and that fall is checked too
+//! (capture-step-sim/README.md, "Fitted parameters on the NimbRo-class robot with
+//! footstep control tuned on them", "A gait searched with sideways commands"). On the
+//! gait shipped since 2026-12-25 the layer as the search left it, with its lateral ZMP and
+//! its rate limit of 0.2 /s, survives too (126 of 126 runs of 60 s, seeds 3–20, measured;
+//! it drifts sideways the wrong way at 0.023 m/s, the shipped layer at 0.011–0.014), so
+//! the fall of that layer this test used to check is gone with the old gait.
 #![cfg(feature = "mujoco")]
 
 mod common;
@@ -129,22 +133,10 @@ fn walks_closed_loop_on_its_fitted_pendulum_with_the_tuned_footstep_layer() {
             );
         }
     }
-    // The layer as the search left it, before the lateral ZMP bounds were set to 0 and
-    // the rate limit raised to 1 /s: the same walk at 0.5 left on seed 5 falls (measured:
-    // at 18.4 s; over seeds 21 to 50 at 60 s it survives 15 of 30 runs walking left,
-    // the shipped layer 30 of 30).
-    let mut searched = layered.clone();
-    searched.config.footstep.zmp_bounds.y_min = -0.023_605_38;
-    searched.config.footstep.zmp_bounds.y_max = 0.024_609_763;
-    searched.config.motion.amplitude_rate_limit = 0.203_156_17;
-    searched
-        .config
-        .validate()
-        .expect("the searched layer validates");
-    let result = walk_20s(&searched, [0.0, 0.5, 0.0], 5);
-    assert!(result.summary.fell, "{:?}", result.summary);
-    // The same fitted values without the layer: the robot falls in place (measured:
-    // 6.3–11.0 s over seeds 3–6 in 60 s runs).
-    let result = walk_20s(&fitted, [0.0, 0.0, 0.0], 3);
+    // The same fitted values without the layer: the walk at 0.5 left on seed 5 that the
+    // layer survives above falls (measured: at 11.7 s; over seeds 3–20 at 60 s the fit
+    // alone survives 0 of 18 runs at 0.5 left and right and 76 of 126 at issue 8's seven
+    // commands, the layer 126 of 126).
+    let result = walk_20s(&fitted, [0.0, 0.5, 0.0], 5);
     assert!(result.summary.fell, "{:?}", result.summary);
 }

@@ -1,7 +1,7 @@
 //! The NimbRo-OP2-class model's best diagnosis for not translating: the servos' P gain
 //! (README, "Why it does not translate: the servos' P gain"). At the model's P = 32 the
 //! shipped open-loop gait steps at 0.5 forward without going anywhere, and the
-//! reference robot's larger swing (lift 0.06 m, K8 0.2) falls; with every servo at
+//! reference robot's larger swing (lift 0.06 m, K8 0.2) does not walk; with every servo at
 //! P = 64 (`servo_gain_scale` 2) that swing walks forward faster than the reference
 //! velocity. Ground truth, open loop (the gait does not depend on the noise's seed
 //! except through the support detection), one seed.
@@ -46,8 +46,14 @@ fn stiffer_servos_turn_the_swing_into_travel() {
         "at P = 32 it steps in place: {shipped:?}"
     );
 
+    // The reference swing at P = 32 does not walk: on the gait before 2026-12-25 it fell;
+    // on the gait searched with sideways commands it stands without a step (measured:
+    // step frequency 0, vx 0.002 m/s).
     let soft = forward_open_loop(&with_reference_swing(&robot));
-    assert!(soft.fell, "the reference swing at P = 32: {soft:?}");
+    assert!(
+        soft.fell || (soft.achieved.vx.is_finite() && soft.achieved.vx.abs() < 0.03),
+        "the reference swing at P = 32: {soft:?}"
+    );
 
     let walking = forward_open_loop(&with_reference_swing(&stiff));
     assert!(!walking.fell, "{walking:?}");
