@@ -73,6 +73,27 @@ impl Config {
         }
         Ok(())
     }
+
+    /// The lateral footstep gain g_y (m per unit A_y) the motion generator's kinematics
+    /// give, a value for [`FootstepConfig::lateral_footstep_gain`] derived rather than
+    /// searched (`docs/paper-notes.md`, N16). At the end of a swing (ζ = −1) Eq. (10)
+    /// rolls the swing leg by K5·A_y about the hip; the foot keeps its roll relative to
+    /// the trunk, so the sole moves with the ankle, on a circle of radius
+    /// (1 − η)·(thigh + shank) about the hip (η the halt pose's leg extension; exact
+    /// for equal links, `leg_interface`). At the halt pose's leg roll φ₀ its lateral
+    /// rate is
+    ///
+    /// g_y = K5·(1 − η)·(thigh + shank)·cos φ₀.
+    ///
+    /// This is the foot relative to the trunk; the paper's ω − δ is instead how far the
+    /// nominal support exchange moves per unit V̌_y, which is what the pendulum fit sees.
+    /// Non-finite inputs give a non-finite result (a validated `Config` has none).
+    pub fn kinematic_lateral_footstep_gain(&self) -> f32 {
+        let halt = &self.motion.halt_pose;
+        let hip_to_ankle = (1.0 - halt.leg_extension)
+            * (self.estimation.thigh_length + self.estimation.shank_length);
+        self.motion.lateral_swing_gain * hip_to_ankle * crate::math::cos(halt.leg_roll_outward)
+    }
 }
 
 /// Parameters of the controller's own logic (the blocks have their own configs).

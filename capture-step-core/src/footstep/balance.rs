@@ -359,10 +359,12 @@ pub fn lateral_step(
 /// ξ_y enters):
 /// - Eq. (32): A_x = S'_x/σ, the inverse of Eq. (22) (the printed (S'_x/2)·σ does not
 ///   return V̌_x in the nominal case);
-/// - Eq. (33): A_y = V̌_y + λ·(λS'_y − |ξ_y|)/(ω − δ). On a leading step this is the
-///   printed (S'_y − δ)/(ω − δ) with S'_y taken relative to the CoM (not halved) and
-///   signed by λ; on a trailing step it extends it as the deviation from the nominal
-///   step, so that the nominal case returns A_y = V̌_y on every step;
+/// - Eq. (33): A_y = V̌_y + λ·(λS'_y − |ξ_y|)/g_y, g_y = ω − δ as printed (or
+///   `footstep.lateral_footstep_gain`, `docs/paper-notes.md` N16). On a leading step
+///   this is the printed (S'_y − δ)/(ω − δ) with S'_y taken relative to the CoM (not
+///   halved) and signed by λ; on a trailing step it extends it as the deviation from
+///   the nominal step, so that the nominal case returns A_y = V̌_y on every step
+///   whatever g_y;
 /// - Eq. (34): A_ψ = V̌_ψ.
 pub fn amplitude_from_footstep(
     shape: &ReferenceShape,
@@ -372,10 +374,9 @@ pub fn amplitude_from_footstep(
 ) -> Amplitude {
     let lambda = nominal.support.sign();
     let nominal = math::abs(nominal.exchange_state.y);
-    let lateral_range = shape.max_lateral_exchange - shape.min_lateral_exchange;
     Amplitude {
         x: footstep.x / shape.sagittal_exchange,
-        y: command.y + lambda * (lambda * footstep.y - nominal) / lateral_range,
+        y: command.y + lambda * (lambda * footstep.y - nominal) / shape.lateral_footstep_gain,
         yaw: command.yaw,
     }
 }
@@ -392,10 +393,9 @@ pub fn footstep_from_amplitude(
 ) -> Offset2 {
     let lambda = nominal.support.sign();
     let nominal = math::abs(nominal.exchange_state.y);
-    let lateral_range = shape.max_lateral_exchange - shape.min_lateral_exchange;
     Offset2 {
         x: amplitude.x * shape.sagittal_exchange,
-        y: lambda * (nominal + lambda * (amplitude.y - command.y) * lateral_range),
+        y: lambda * (nominal + lambda * (amplitude.y - command.y) * shape.lateral_footstep_gain),
     }
 }
 
@@ -425,7 +425,7 @@ pub(crate) fn limit_footstep_location(
 /// The reach of the swing leg: the footstep relative to the CoM, S', is limited to
 /// |S'_x| ≤ max sagittal step and λS'_y ∈ [0, max step width] (the foot never lands on
 /// the far side of the CoM). This bounds the amplitude whatever the CoM state:
-/// |A_x| ≤ max step/σ, |A_y| ≤ 1 + max width/(ω − δ). NaN maps into the limits.
+/// |A_x| ≤ max step/σ, |A_y| ≤ 1 + max width/g_y (g_y = ω − δ unless set). NaN maps into the limits.
 pub(crate) fn limit_footstep_reach(
     params: &BalanceParams,
     footstep: Offset2,

@@ -67,6 +67,14 @@ pub struct FootstepConfig {
     pub max_lateral_exchange: f32,
     /// σ: sagittal support-exchange displacement at V̌_x = 1 (Fig. 7a), m.
     pub sagittal_exchange: f32,
+    /// g_y: how far (m) the motion generator moves the lateral footstep S'_y per unit
+    /// of lateral amplitude A_y, the divisor of Eq. (33), or 0 for none. The paper
+    /// divides by ω − δ, the widening of the nominal exchange per unit V̌_y: 0 (the
+    /// default) does that. A gait whose nominal exchange widens much less per unit A_y
+    /// than its swing foot moves within a step gets a lateral gain 1/(ω − δ) too large
+    /// by that ratio (`docs/paper-notes.md`, N16); then set the foot's own gain, within
+    /// [0.005, 0.5] m.
+    pub lateral_footstep_gain: f32,
     /// ρ: control period, s.
     pub control_period: f32,
     /// l: latency compensated by the predictive filter, s.
@@ -140,6 +148,7 @@ impl Default for FootstepConfig {
             min_lateral_exchange: delta,
             max_lateral_exchange: 0.225,
             sagittal_exchange,
+            lateral_footstep_gain: 0.0,
             control_period: 0.01,
             latency: 0.01,
             filter_gain: 0.5,
@@ -224,6 +233,14 @@ impl FootstepConfig {
                 self.max_lateral_exchange,
                 "must exceed footstep.min_lateral_exchange by at least 1 mm (Eq. 33 divides by ω − δ)",
             ));
+        }
+        if self.lateral_footstep_gain != 0.0 {
+            check::range(
+                "footstep.lateral_footstep_gain",
+                self.lateral_footstep_gain,
+                0.005,
+                0.5,
+            )?;
         }
         // σ divides the sagittal amplitude (Eq. 32).
         check::range(
@@ -358,6 +375,11 @@ impl FootstepConfig {
             min_lateral_exchange: self.min_lateral_exchange,
             max_lateral_exchange: self.max_lateral_exchange,
             sagittal_exchange: self.sagittal_exchange,
+            lateral_footstep_gain: if self.lateral_footstep_gain == 0.0 {
+                self.max_lateral_exchange - self.min_lateral_exchange
+            } else {
+                self.lateral_footstep_gain
+            },
         }
     }
 

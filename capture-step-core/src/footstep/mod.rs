@@ -79,8 +79,9 @@ impl FootstepOutput {
     /// Checks the guarantee of [`FootstepController::update`] under `cfg`: every state
     /// within [`PLAUSIBLE_POSITION`] / [`PLAUSIBLE_VELOCITY`], every other value finite,
     /// T ∈ [0, T_max], |A_x| ≤ [`FootstepConfig::max_sagittal_amplitude`],
-    /// |A_y| ≤ 1 + max_step_width/(ω − δ), |A_ψ| ≤ 1 and Z within `zmp_bounds` (the
-    /// amplitude bounds up to 10⁻³ of rounding). Returns the first broken clause. The
+    /// |A_y| ≤ 1 + max_step_width/g_y (g_y = ω − δ unless
+    /// [`FootstepConfig::lateral_footstep_gain`] is set), |A_ψ| ≤ 1 and Z within
+    /// `zmp_bounds` (the amplitude bounds up to 10⁻³ of rounding). Returns the first broken clause. The
     /// tests check every output with it; a robot may too.
     pub fn check(&self, cfg: &FootstepConfig) -> Result<(), &'static str> {
         let states = [
@@ -117,9 +118,9 @@ impl FootstepOutput {
         if math::abs(self.amplitude.x) > cfg.max_sagittal_amplitude() + 1e-3 {
             return Err("|A_x| above max_sagittal_step / sagittal_exchange");
         }
-        let lateral_range = cfg.max_lateral_exchange - cfg.min_lateral_exchange;
-        if math::abs(self.amplitude.y) > 1.0 + cfg.max_step_width / lateral_range + 1e-3 {
-            return Err("|A_y| above 1 + max_step_width / (ω − δ)");
+        let lateral_gain = cfg.shape().lateral_footstep_gain;
+        if math::abs(self.amplitude.y) > 1.0 + cfg.max_step_width / lateral_gain + 1e-3 {
+            return Err("|A_y| above 1 + max_step_width / g_y");
         }
         if math::abs(self.amplitude.yaw) > 1.0 {
             return Err("|A_ψ| above 1");
@@ -628,8 +629,11 @@ mod tests {
         fn adversarial_input_never_panics_nor_yields_nan(
             inputs in proptest::collection::vec((wild_f32(10.0), wild_f32(10.0), wild_f32(10.0), wild_f32(10.0), wild_f32(10.0), wild_f32(10.0), wild_f32(10.0), any::<bool>(), wild_f32(10.0)), 1..40),
             closed_loop in any::<bool>(),
+            lateral_footstep_gain in prop_oneof![Just(0.0f32), 0.005f32..0.5],
         ) {
-            let cfg = FootstepConfig::default();
+            // The paper's Eq. (33) divisor ω − δ (0) or any valid g_y: the bound on A_y
+            // follows g_y.
+            let cfg = FootstepConfig { lateral_footstep_gain, ..FootstepConfig::default() };
             let mut ctl = FootstepController::new(&cfg).unwrap();
             for (x, vx, y, vy, cx, cy, cyaw, right, hint) in inputs {
                 let support = if right { Side::Right } else { Side::Left };

@@ -20,6 +20,9 @@ pub struct ReferenceShape {
     pub max_lateral_exchange: f32,
     /// σ, sagittal support-exchange displacement at V̌_x = 1, m.
     pub sagittal_exchange: f32,
+    /// g_y, lateral footstep per unit of lateral amplitude (the divisor of Eq. 33), m:
+    /// `footstep.lateral_footstep_gain`, or ω − δ where that is 0 (the paper).
+    pub lateral_footstep_gain: f32,
 }
 
 impl ReferenceShape {
@@ -223,6 +226,7 @@ mod tests {
             min_lateral_exchange: 0.1969,
             max_lateral_exchange: 0.225,
             sagittal_exchange: 0.0653,
+            lateral_footstep_gain: 0.225 - 0.1969,
         }
     }
 
