@@ -1,0 +1,133 @@
+//! The divisor of Eq. (33) on the simulated robot (`footstep.lateral_footstep_gain`,
+//! `docs/paper-notes.md` N16, capture-step-sim/README.md "The divisor of Eq. (33)"). The
+//! NimbRo-class CPG searched at a higher lift (`tuned/nimbro-op2-class-open-loop-lift.toml`)
+//! steps sideways the right way open loop, but barely widens its steps: its pendulum fit
+//! (the `gait` recipe of `scripts/fit-robot.sh`) gives ω − δ of a few millimetres, and on
+//! the paper's divisor ω − δ the fitted robot falls. With the divisor its swing foot
+//! actually moves per unit A_y (`Config::kinematic_lateral_footstep_gain`: K5·(1 − η)·
+//! (thigh + shank)·cos φ₀, about 0.1 m) the same fitted robot walks ±0.5 sideways the
+//! commanded way, no footstep layer on top.
+#![cfg(feature = "mujoco")]
+
+mod common;
+
+use capture_step_sim::Robot;
+use capture_step_sim::sim::{Scenario, WalkResult, run_robot};
+
+fn walk_20s(robot: &Robot, command: [f32; 3], seed: u64) -> WalkResult {
+    run_robot(robot, &Scenario::walk(command, 20.0), seed, |_, _| Ok(())).expect("runs")
+}
+
+/// The lift CPG, fitted as `scripts/fit-robot.sh` fits (`gait`): open loop, seed 3,
+/// 30 s in place, at 0.2 forward, 0.2 left and 0.2 right, then `fit --velocity-delay 0.02
+/// --c-from-step-time --omega-from-footstep --sigma-from-footstep`.
+fn fitted_lift_robot() -> Robot {
+    let shipped = Robot::load(common::robot_dir()).expect("loads");
+    let lift = common::robot_dir().join("../../tuned/nimbro-op2-class-open-loop-lift.toml");
+    let robot = capture_step_sim::tune::apply_overrides(&shipped, &lift).expect("layers");
+    let dir = tempfile::tempdir().expect("temporary folder");
+    let mut paths = Vec::new();
+    for (name, command) in [
+        ("in-place", [0.0, 0.0, 0.0]),
+        ("forward", [0.2, 0.0, 0.0]),
+        ("left", [0.0, 0.2, 0.0]),
+        ("right", [0.0, -0.2, 0.0]),
+    ] {
+        let mut scenario = Scenario::walk(command, 30.0);
+        scenario.closed_loop = false;
+        let result = run_robot(&robot, &scenario, 3, |_, _| Ok(())).expect("runs");
+        assert!(!result.summary.fell, "{name}: {:?}", result.summary);
+        let path = dir.path().join(format!("{name}.csv"));
+        capture_step_sim::log::write_csv(&path, &result.log).expect("writes");
+        paths.push(path);
+    }
+    let paths: Vec<&std::path::Path> = paths.iter().map(|p| p.as_path()).collect();
+    let options = capture_step_fit::FitOptions {
+        velocity_delay: 0.02,
+        c_from_step_time: true,
+        omega_from_footstep: true,
+        sigma_from_footstep: true,
+        ..capture_step_fit::FitOptions::default()
+    };
+    let report = capture_step_fit::fit_files(&paths, &options).expect("the open-loop logs fit");
+    let mut fitted = robot.clone();
+    fitted.config = capture_step_fit::fitted_config(&robot.config, &report, true);
+    // δ of this gait is below the shipped min_step_width / 2 (measured: δ 0.106, ω 0.112);
+    // the fit keeps the step limits valid.
+    fitted
+        .config
+        .validate()
+        .expect("the gait fit validates on this robot");
+    fitted
+}
+
+fn assert_finite(result: &WalkResult, what: &str) {
+    for row in &result.log {
+        let t = &row.telemetry;
+        assert!(
+            [
+                t.amplitude.x,
+                t.amplitude.y,
+                t.amplitude.yaw,
+                t.step_time,
+                t.zmp.y
+            ]
+            .iter()
+            .chain(row.targets.0.iter())
+            .all(|v| v.is_finite()),
+            "{what}: a non-finite value at {} s",
+            row.time
+        );
+    }
+}
+
+#[test]
+fn the_kinematic_divisor_walks_the_lift_gait_sideways_on_its_fit() {
+    let fitted = fitted_lift_robot();
+    let footstep = &fitted.config.footstep;
+    let paper_divisor = footstep.max_lateral_exchange - footstep.min_lateral_exchange;
+    let kinematic = fitted.config.kinematic_lateral_footstep_gain();
+    // The two divisors differ by an order of magnitude on this gait (measured: 5.8 mm
+    // against 0.0999 m).
+    assert_eq!(
+        footstep.lateral_footstep_gain, 0.0,
+        "the fit sets no divisor"
+    );
+    assert!(paper_divisor < 0.02, "ω − δ = {paper_divisor}");
+    assert!(
+        (kinematic - 0.0999).abs() < 1e-3,
+        "kinematic g_y = {kinematic}"
+    );
+
+    // On the paper's divisor the fitted robot falls walking left (measured on seeds 3–6,
+    // 60 s: 0 of 28 runs at issue 8's seven commands survive, all within 9 s).
+    let paper = walk_20s(&fitted, [0.0, 0.5, 0.0], 5);
+    assert!(paper.summary.fell, "{:?}", paper.summary);
+
+    // With the kinematic divisor it walks, and sideways the way it is told (measured
+    // over seeds 7–20, 60 s: 98 of 98 runs, 0.5 left +0.033 m/s, 0.5 right −0.024 m/s;
+    // these 20 s walks: +0.035 and −0.009). The shipped gait drifts the wrong way at
+    // 0.011–0.014 m/s, so 5 mm/s the commanded way tells the two apart.
+    let mut kinematic_robot = fitted.clone();
+    kinematic_robot.config.footstep.lateral_footstep_gain = kinematic;
+    kinematic_robot.config.validate().expect("valid");
+    for (command, seed) in [
+        ([0.0, 0.5, 0.0], 5),
+        ([0.0, -0.5, 0.0], 6),
+        ([0.0, 0.0, 0.0], 3),
+    ] {
+        let result = walk_20s(&kinematic_robot, command, seed);
+        let what = format!("{command:?}, seed {seed}");
+        assert!(!result.summary.fell, "{what}: {:?}", result.summary);
+        assert_finite(&result, &what);
+        let vy = result.summary.achieved.vy;
+        eprintln!("{what}: vy {vy:.4} m/s");
+        assert!(vy.is_finite(), "{what}: vy {vy}");
+        if command[1] != 0.0 {
+            assert!(
+                vy * f64::from(command[1]).signum() > 0.005,
+                "{what}: sideways at {vy} m/s"
+            );
+        }
+    }
+}
