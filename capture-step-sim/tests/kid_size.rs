@@ -232,6 +232,14 @@ fn its_tuned_footstep_control_layers_on_a_fit_without_touching_the_fitted_values
         layered.config.footstep.pendulum_constant,
         robot.config.footstep.pendulum_constant
     );
+    // Its divisor of Eq. (33) is the one the gait's kinematics give, not a searched
+    // value (docs/paper-notes.md N16): K5·(1 − η)·(thigh + shank)·cos φ₀ of this robot.
+    let kinematic = robot.config.kinematic_lateral_footstep_gain();
+    assert!(
+        (layered.config.footstep.lateral_footstep_gain - kinematic).abs() < 1e-5,
+        "{} against {kinematic}",
+        layered.config.footstep.lateral_footstep_gain
+    );
     let dir = tempfile::tempdir().expect("temporary folder");
     let fitted = dir.path().join("one-c.toml");
     common::write_fitted_layer(&fitted, &kid_dir().join("config.toml"));
