@@ -94,6 +94,20 @@ impl Config {
             * (self.estimation.thigh_length + self.estimation.shank_length);
         self.motion.lateral_swing_gain * hip_to_ankle * crate::math::cos(halt.leg_roll_outward)
     }
+
+    /// The sagittal footstep gain g_x (m per unit A_x) the motion generator's kinematics
+    /// give, a value for [`FootstepConfig::sagittal_footstep_gain`] derived rather than
+    /// searched (N16). At the end of a swing Eq. (11) pitches the swing leg by −K8·A_x
+    /// (forward) about the hip; with the foot's pitch held relative to the trunk the
+    /// sole moves with the ankle, at the halt pose's leg pitch θ₀:
+    ///
+    /// g_x = K8·(1 − η)·(thigh + shank)·cos θ₀.
+    pub fn kinematic_sagittal_footstep_gain(&self) -> f32 {
+        let halt = &self.motion.halt_pose;
+        let hip_to_ankle = (1.0 - halt.leg_extension)
+            * (self.estimation.thigh_length + self.estimation.shank_length);
+        self.motion.sagittal_swing_gain * hip_to_ankle * crate::math::cos(halt.leg_pitch)
+    }
 }
 
 /// Parameters of the controller's own logic (the blocks have their own configs).

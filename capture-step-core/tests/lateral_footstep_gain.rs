@@ -1,8 +1,11 @@
-//! The divisor of Eq. (33) (`footstep.lateral_footstep_gain`, `docs/paper-notes.md` N16):
+//! The divisors of Eqs. (33) and (32) (`footstep.lateral_footstep_gain`,
+//! `footstep.sagittal_footstep_gain`, `docs/paper-notes.md` N16). Lateral:
 //! 0 (unset) is the paper's ω − δ, bit for bit; set, a lateral footstep that deviates
 //! outward by d from the nominal one maps to A_y = V̌_y + λd/g_y, the nominal step still maps
 //! to A = V̌, and every amplitude the controller returns stays within
-//! 1 + max_step_width/g_y; out of range it is rejected by name.
+//! 1 + max_step_width/g_y; out of range it is rejected by name. Sagittal, the same
+//! with A_x = V̌_x + (S'_x − V̌_x·σ)/g_x. Both kinematic values against the forward
+//! kinematics.
 
 use capture_step_core::footstep::balance::Offset2;
 use capture_step_core::footstep::balance::{amplitude_from_footstep, footstep_from_amplitude};
@@ -219,6 +222,162 @@ fn the_kinematic_gain_is_the_feet_lateral_rate() {
             );
         }
     }
-    // The NimbRo-class gait: 0.0999 m per unit A_y, against its fit's ω − δ of 5.8 mm.
-    assert!((nimbro.kinematic_lateral_footstep_gain() - 0.0999).abs() < 5e-4);
+    // The NimbRo-class gait: 0.0997 m per unit A_y, against its fit's ω − δ of 5.8 mm.
+    assert!((nimbro.kinematic_lateral_footstep_gain() - 0.09968).abs() < 1e-4);
+}
+
+// ---- The sagittal divisor of Eq. (32), `footstep.sagittal_footstep_gain` (N16). ----
+
+/// Eq. (32) with the divisor g_x against its closed form in f64: a sagittal footstep
+/// S'_x = V̌_x·σ + d is A_x = V̌_x + d/g_x; the inverse map places the foot back; with
+/// g_x = σ it is the printed S'_x/σ up to rounding; A_y does not depend on g_x.
+#[test]
+fn a_sagittal_deviation_maps_to_d_over_the_gain() {
+    let base = Config::default().footstep;
+    let sigma = f64::from(base.sagittal_exchange);
+    for gain in [0.005_f32, base.sagittal_exchange, 0.0668, 0.5] {
+        let config = capture_step_core::footstep::FootstepConfig {
+            sagittal_footstep_gain: gain,
+            ..base
+        };
+        let printed = base.shape();
+        let shape = config.shape();
+        for command in [
+            Command::new(0.0, 0.0, 0.0),
+            Command::new(0.5, 0.2, 0.0),
+            Command::new(-0.7, -0.4, 0.3),
+        ] {
+            for support in [Side::Left, Side::Right] {
+                let nominal = reference_trajectory(&shape, &command, support);
+                for d in [-0.05_f64, -0.004, 0.0, 0.01, 0.08] {
+                    let footstep = Offset2 {
+                        x: (f64::from(command.x) * sigma + d) as f32,
+                        y: nominal.exchange_state.y,
+                    };
+                    let a = amplitude_from_footstep(&shape, &command, &nominal, &footstep);
+                    let expected = f64::from(command.x) + d / f64::from(gain);
+                    assert!(
+                        (f64::from(a.x) - expected).abs() < 2e-6 * (1.0 + 0.1 / f64::from(gain)),
+                        "g {gain}, {command:?} {support:?}, d {d}: A_x {} vs {expected}",
+                        a.x
+                    );
+                    let unset = amplitude_from_footstep(&printed, &command, &nominal, &footstep);
+                    assert_eq!(a.y, unset.y, "A_y does not depend on g_x");
+                    if gain == base.sagittal_exchange {
+                        assert!((a.x - unset.x).abs() < 1e-5, "{} vs {}", a.x, unset.x);
+                    }
+                    let back = footstep_from_amplitude(&shape, &command, &nominal, &a);
+                    assert!(
+                        (back.x - footstep.x).abs() < 1e-6,
+                        "{back:?} vs {footstep:?}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// Whatever the robot does, |A_x| stays within `max_sagittal_amplitude()`, which with
+/// g_x set is 1 + (max step + σ)/g_x: walked through `Controller::tick` with the
+/// kinematic robot tipped forward.
+#[test]
+fn the_sagittal_amplitude_bound_follows_the_gain() {
+    for gain in [0.005_f32, 0.05, 0.5] {
+        let mut config = Config::default();
+        config.footstep.sagittal_footstep_gain = gain;
+        let bound = config.footstep.max_sagittal_amplitude() + 1e-3;
+        let closed_form =
+            1.0 + (config.footstep.max_sagittal_step + config.footstep.sagittal_exchange) / gain;
+        assert!((bound - 1e-3 - closed_form).abs() < 1e-4 * closed_form);
+        let mut controller = Controller::new(&config).expect("valid");
+        let mut robot = SyntheticRobot::new(DT, 5);
+        robot.bump = Some(TiltBump {
+            start: 3.0,
+            duration: 0.3,
+            roll: 0.0,
+            pitch: 0.4,
+        });
+        controller.set_walking(true);
+        controller.set_command(Command::new(0.5, 0.0, 0.0));
+        let mut largest = 0.0_f32;
+        for tick in 0..1500 {
+            let targets = controller.tick(&robot.sensors());
+            robot.actuate(&targets);
+            let a = controller.telemetry().amplitude;
+            assert!(a.x.is_finite(), "tick {tick}: {a:?}");
+            largest = largest.max(a.x.abs());
+            assert!(
+                a.x.abs() <= bound,
+                "g {gain}, tick {tick}: {a:?} above {bound}"
+            );
+            assert!(targets.0.iter().all(|v| v.is_finite()));
+        }
+        // Measured: 35.9, 6.15, 0.73 against bounds of 74.1, 8.31, 1.73: the bound is
+        // exercised, not merely distant.
+        assert!(
+            largest > 0.4 * (bound - 1.0),
+            "g {gain}: largest |A_x| {largest}"
+        );
+    }
+}
+
+#[test]
+fn out_of_range_sagittal_values_are_rejected_by_name() {
+    for bad in [-0.01, 0.004, 0.6, f32::NAN, f32::INFINITY, 1.0e-40] {
+        let mut config = Config::default();
+        config.footstep.sagittal_footstep_gain = bad;
+        let e = Controller::new(&config).expect_err("rejected");
+        assert_eq!(e.parameter, "footstep.sagittal_footstep_gain", "{bad}: {e}");
+    }
+}
+
+/// `Config::kinematic_sagittal_footstep_gain` against the leg interface and the forward
+/// kinematics: −K8 times the sole's forward rate in the leg pitch, at the halt pose.
+#[test]
+fn the_kinematic_sagittal_gain_is_the_feet_forward_rate() {
+    use capture_step_core::estimation::kinematics::leg_forward_kinematics;
+    use capture_step_core::motion::leg_interface::{LegInterface, leg_joints_from_interface};
+    let mut lift = Config::default();
+    lift.motion.sagittal_swing_gain = 0.102_669_22;
+    lift.motion.halt_pose.leg_extension = 0.03;
+    lift.motion.halt_pose.leg_pitch = -0.010_017_858;
+    lift.motion.halt_pose.foot_pitch = -0.055_927_828;
+    lift.estimation.thigh_length = 0.335_59;
+    lift.estimation.shank_length = 0.335_59;
+    let mut leaning = lift;
+    leaning.motion.halt_pose.leg_pitch = 0.2;
+    leaning.motion.halt_pose.leg_extension = 0.15;
+    for config in [Config::default(), lift, leaning] {
+        let model = config.estimation.kinematic_model();
+        let halt = config.motion.halt_pose;
+        let k8 = f64::from(config.motion.sagittal_swing_gain);
+        for side in [Side::Left, Side::Right] {
+            let sole_x = |pitch: f64| {
+                let leg = LegInterface {
+                    extension: halt.leg_extension,
+                    leg_roll: -side.sign() * halt.leg_roll_outward,
+                    leg_pitch: pitch as f32,
+                    leg_yaw: 0.0,
+                    foot_roll: -side.sign() * halt.foot_roll_outward,
+                    foot_pitch: halt.foot_pitch,
+                };
+                let joints = leg_joints_from_interface(&leg);
+                f64::from(
+                    leg_forward_kinematics(&model, side, &joints)
+                        .sole_position
+                        .x,
+                )
+            };
+            let (p0, h) = (f64::from(halt.leg_pitch), 0.02);
+            // Eq. (11) at the swing's end: pitch = −K8·A_x, so the foot's forward rate
+            // per unit A_x is −K8·dx/dθ.
+            let numeric = -k8 * (sole_x(p0 + h) - sole_x(p0 - h)) / (2.0 * h);
+            let closed = f64::from(config.kinematic_sagittal_footstep_gain());
+            assert!(
+                (numeric - closed).abs() < 3e-3 * closed,
+                "{side:?}: forward kinematics {numeric} vs closed form {closed}"
+            );
+        }
+    }
+    assert!((lift.kinematic_sagittal_footstep_gain() - 0.06684).abs() < 2e-4);
 }

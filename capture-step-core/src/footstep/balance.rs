@@ -358,7 +358,8 @@ pub fn lateral_step(
 /// (the step of [`reference_trajectory`](super::reference::reference_trajectory), whose
 /// ξ_y enters):
 /// - Eq. (32): A_x = S'_x/σ, the inverse of Eq. (22) (the printed (S'_x/2)·σ does not
-///   return V̌_x in the nominal case);
+///   return V̌_x in the nominal case); with `footstep.sagittal_footstep_gain` g_x set,
+///   A_x = V̌_x + (S'_x − V̌_x·σ)/g_x (N16), the same on the nominal step;
 /// - Eq. (33): A_y = V̌_y + λ·(λS'_y − |ξ_y|)/g_y, g_y = ω − δ as printed (or
 ///   `footstep.lateral_footstep_gain`, `docs/paper-notes.md` N16). On a leading step
 ///   this is the printed (S'_y − δ)/(ω − δ) with S'_y taken relative to the CoM (not
@@ -374,8 +375,14 @@ pub fn amplitude_from_footstep(
 ) -> Amplitude {
     let lambda = nominal.support.sign();
     let nominal = math::abs(nominal.exchange_state.y);
+    let x = if shape.sagittal_footstep_gain == 0.0 {
+        footstep.x / shape.sagittal_exchange
+    } else {
+        command.x
+            + (footstep.x - command.x * shape.sagittal_exchange) / shape.sagittal_footstep_gain
+    };
     Amplitude {
-        x: footstep.x / shape.sagittal_exchange,
+        x,
         y: command.y + lambda * (lambda * footstep.y - nominal) / shape.lateral_footstep_gain,
         yaw: command.yaw,
     }
@@ -393,8 +400,14 @@ pub fn footstep_from_amplitude(
 ) -> Offset2 {
     let lambda = nominal.support.sign();
     let nominal = math::abs(nominal.exchange_state.y);
+    let x = if shape.sagittal_footstep_gain == 0.0 {
+        amplitude.x * shape.sagittal_exchange
+    } else {
+        command.x * shape.sagittal_exchange
+            + (amplitude.x - command.x) * shape.sagittal_footstep_gain
+    };
     Offset2 {
-        x: amplitude.x * shape.sagittal_exchange,
+        x,
         y: lambda * (nominal + lambda * (amplitude.y - command.y) * shape.lateral_footstep_gain),
     }
 }
@@ -425,7 +438,8 @@ pub(crate) fn limit_footstep_location(
 /// The reach of the swing leg: the footstep relative to the CoM, S', is limited to
 /// |S'_x| ≤ max sagittal step and λS'_y ∈ [0, max step width] (the foot never lands on
 /// the far side of the CoM). This bounds the amplitude whatever the CoM state:
-/// |A_x| ≤ max step/σ, |A_y| ≤ 1 + max width/g_y (g_y = ω − δ unless set). NaN maps into the limits.
+/// |A_x| ≤ max step/σ (1 + (max step + σ)/g_x with g_x set), |A_y| ≤ 1 + max width/g_y
+/// (g_y = ω − δ unless set). NaN maps into the limits.
 pub(crate) fn limit_footstep_reach(
     params: &BalanceParams,
     footstep: Offset2,

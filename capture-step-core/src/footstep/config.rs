@@ -75,6 +75,13 @@ pub struct FootstepConfig {
     /// by that ratio (`docs/paper-notes.md`, N16); then set the foot's own gain, within
     /// [0.005, 0.5] m.
     pub lateral_footstep_gain: f32,
+    /// g_x: how far (m) the motion generator moves the sagittal footstep S'_x per unit
+    /// of sagittal amplitude A_x, the divisor of Eq. (32), or 0 for none. The paper
+    /// divides S'_x by σ, the nominal exchange displacement per unit V̌_x: 0 (the
+    /// default) does that, A_x = S'_x/σ. Set (within [0.005, 0.5] m), A_x =
+    /// V̌_x + (S'_x − V̌_x·σ)/g_x: the nominal step still maps to A_x = V̌_x, a deviation
+    /// from it by the foot's own gain (`docs/paper-notes.md`, N16).
+    pub sagittal_footstep_gain: f32,
     /// ρ: control period, s.
     pub control_period: f32,
     /// l: latency compensated by the predictive filter, s.
@@ -149,6 +156,7 @@ impl Default for FootstepConfig {
             max_lateral_exchange: 0.225,
             sagittal_exchange,
             lateral_footstep_gain: 0.0,
+            sagittal_footstep_gain: 0.0,
             control_period: 0.01,
             latency: 0.01,
             filter_gain: 0.5,
@@ -238,6 +246,14 @@ impl FootstepConfig {
             check::range(
                 "footstep.lateral_footstep_gain",
                 self.lateral_footstep_gain,
+                0.005,
+                0.5,
+            )?;
+        }
+        if self.sagittal_footstep_gain != 0.0 {
+            check::range(
+                "footstep.sagittal_footstep_gain",
+                self.sagittal_footstep_gain,
                 0.005,
                 0.5,
             )?;
@@ -380,6 +396,7 @@ impl FootstepConfig {
             } else {
                 self.lateral_footstep_gain
             },
+            sagittal_footstep_gain: self.sagittal_footstep_gain,
         }
     }
 
@@ -390,8 +407,14 @@ impl FootstepConfig {
         2.0 * reference::time_from_apex(&shape, shape.min_lateral_exchange)
     }
 
-    /// The largest |A_x| balance control can return (the sagittal step limit), 1.
+    /// The largest |A_x| balance control can return (the sagittal step limit), 1:
+    /// max step/σ on the printed Eq. (32), 1 + (max step + σ)/g_x with a sagittal
+    /// footstep gain.
     pub fn max_sagittal_amplitude(&self) -> f32 {
-        self.max_sagittal_step / self.sagittal_exchange
+        if self.sagittal_footstep_gain == 0.0 {
+            self.max_sagittal_step / self.sagittal_exchange
+        } else {
+            1.0 + (self.max_sagittal_step + self.sagittal_exchange) / self.sagittal_footstep_gain
+        }
     }
 }

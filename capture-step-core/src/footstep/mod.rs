@@ -630,10 +630,11 @@ mod tests {
             inputs in proptest::collection::vec((wild_f32(10.0), wild_f32(10.0), wild_f32(10.0), wild_f32(10.0), wild_f32(10.0), wild_f32(10.0), wild_f32(10.0), any::<bool>(), wild_f32(10.0)), 1..40),
             closed_loop in any::<bool>(),
             lateral_footstep_gain in prop_oneof![Just(0.0f32), 0.005f32..0.5],
+            sagittal_footstep_gain in prop_oneof![Just(0.0f32), 0.005f32..0.5],
         ) {
-            // The paper's Eq. (33) divisor ω − δ (0) or any valid g_y: the bound on A_y
-            // follows g_y.
-            let cfg = FootstepConfig { lateral_footstep_gain, ..FootstepConfig::default() };
+            // The paper's divisors of Eqs. (32)–(33), σ and ω − δ (0), or any valid
+            // g_x, g_y: the bounds on A follow them.
+            let cfg = FootstepConfig { lateral_footstep_gain, sagittal_footstep_gain, ..FootstepConfig::default() };
             let mut ctl = FootstepController::new(&cfg).unwrap();
             for (x, vx, y, vy, cx, cy, cyaw, right, hint) in inputs {
                 let support = if right { Side::Right } else { Side::Left };

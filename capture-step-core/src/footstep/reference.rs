@@ -23,6 +23,9 @@ pub struct ReferenceShape {
     /// g_y, lateral footstep per unit of lateral amplitude (the divisor of Eq. 33), m:
     /// `footstep.lateral_footstep_gain`, or ω − δ where that is 0 (the paper).
     pub lateral_footstep_gain: f32,
+    /// g_x, sagittal footstep per unit of sagittal amplitude (the divisor of Eq. 32),
+    /// m: `footstep.sagittal_footstep_gain`; 0 for the printed A_x = S'_x/σ.
+    pub sagittal_footstep_gain: f32,
 }
 
 impl ReferenceShape {
@@ -227,6 +230,7 @@ mod tests {
             max_lateral_exchange: 0.225,
             sagittal_exchange: 0.0653,
             lateral_footstep_gain: 0.225 - 0.1969,
+            sagittal_footstep_gain: 0.0,
         }
     }
 
