@@ -88,14 +88,14 @@ fn the_kinematic_divisor_walks_the_lift_gait_sideways_on_its_fit() {
     let paper_divisor = footstep.max_lateral_exchange - footstep.min_lateral_exchange;
     let kinematic = fitted.config.kinematic_lateral_footstep_gain();
     // The two divisors differ by an order of magnitude on this gait (measured: 5.8 mm
-    // against 0.0999 m).
+    // against 0.0997 m).
     assert_eq!(
         footstep.lateral_footstep_gain, 0.0,
         "the fit sets no divisor"
     );
     assert!(paper_divisor < 0.02, "ω − δ = {paper_divisor}");
     assert!(
-        (kinematic - 0.0999).abs() < 1e-3,
+        (kinematic - 0.09968).abs() < 1e-4,
         "kinematic g_y = {kinematic}"
     );
 
@@ -129,5 +129,53 @@ fn the_kinematic_divisor_walks_the_lift_gait_sideways_on_its_fit() {
                 "{what}: sideways at {vy} m/s"
             );
         }
+    }
+}
+
+/// Both divisors from the kinematics and the deadbeat step
+/// (`tuned/nimbro-op2-class-lift-kinematic.toml`) on the same fit: every direction the
+/// commanded way. Measured over seeds 3–20, 60 s: 125 of 126 survive; in place 0.002
+/// m/s, 0.5 forward 0.098, backward −0.021, sideways +0.040 / −0.033; these 20 s walks
+/// 0.001, −0.009, 0.126, +0.044, −0.024. With the lateral divisor alone the same fit
+/// creeps forward in place at 0.025 m/s and goes forward under the backward command.
+#[test]
+fn both_kinematic_divisors_and_the_deadbeat_step_walk_every_direction() {
+    let fitted = fitted_lift_robot();
+    let layer = common::robot_dir().join("../../tuned/nimbro-op2-class-lift-kinematic.toml");
+    let robot = capture_step_sim::tune::apply_overrides(&fitted, &layer).expect("layers");
+    let f = &robot.config.footstep;
+    // The file's values are the config's own kinematic ones, and it leaves the fit alone.
+    assert!(
+        (f.lateral_footstep_gain - robot.config.kinematic_lateral_footstep_gain()).abs() < 1e-4
+    );
+    assert!(
+        (f.sagittal_footstep_gain - robot.config.kinematic_sagittal_footstep_gain()).abs() < 1e-4
+    );
+    assert_eq!(
+        f.sagittal_exchange,
+        fitted.config.footstep.sagittal_exchange
+    );
+    assert_eq!(
+        f.max_lateral_exchange,
+        fitted.config.footstep.max_lateral_exchange
+    );
+    for (command, seed, check) in [
+        ([0.0, 0.0, 0.0], 3, (0usize, -0.01, 0.01)),
+        ([-0.5, 0.0, 0.0], 4, (0, -1.0, -0.005)),
+        ([0.5, 0.0, 0.0], 5, (0, 0.05, 1.0)),
+        ([0.0, 0.5, 0.0], 5, (1, 0.01, 1.0)),
+        ([0.0, -0.5, 0.0], 6, (1, -1.0, -0.01)),
+    ] {
+        let result = walk_20s(&robot, command, seed);
+        let what = format!("{command:?}, seed {seed}");
+        assert!(!result.summary.fell, "{what}: {:?}", result.summary);
+        assert_finite(&result, &what);
+        let a = &result.summary.achieved;
+        let v = [a.vx, a.vy][check.0];
+        eprintln!("{what}: vx {:.4}, vy {:.4} m/s", a.vx, a.vy);
+        assert!(
+            v.is_finite() && v > check.1 && v < check.2,
+            "{what}: {v} m/s"
+        );
     }
 }
