@@ -89,10 +89,9 @@ impl Config {
     /// nominal support exchange moves per unit V̌_y, which is what the pendulum fit sees.
     /// Non-finite inputs give a non-finite result (a validated `Config` has none).
     pub fn kinematic_lateral_footstep_gain(&self) -> f32 {
-        let halt = &self.motion.halt_pose;
-        let hip_to_ankle = (1.0 - halt.leg_extension)
-            * (self.estimation.thigh_length + self.estimation.shank_length);
-        self.motion.lateral_swing_gain * hip_to_ankle * crate::math::cos(halt.leg_roll_outward)
+        self.motion.lateral_swing_gain
+            * self.halt_hip_to_ankle()
+            * crate::math::cos(self.motion.halt_pose.leg_roll_outward)
     }
 
     /// The sagittal footstep gain g_x (m per unit A_x) the motion generator's kinematics
@@ -103,10 +102,16 @@ impl Config {
     ///
     /// g_x = K8·(1 − η)·(thigh + shank)·cos θ₀.
     pub fn kinematic_sagittal_footstep_gain(&self) -> f32 {
-        let halt = &self.motion.halt_pose;
-        let hip_to_ankle = (1.0 - halt.leg_extension)
-            * (self.estimation.thigh_length + self.estimation.shank_length);
-        self.motion.sagittal_swing_gain * hip_to_ankle * crate::math::cos(halt.leg_pitch)
+        self.motion.sagittal_swing_gain
+            * self.halt_hip_to_ankle()
+            * crate::math::cos(self.motion.halt_pose.leg_pitch)
+    }
+
+    /// The hip-to-ankle distance in the halt pose, (1 − η)·(thigh + shank), m (exact for
+    /// equal links, `motion::leg_interface`).
+    fn halt_hip_to_ankle(&self) -> f32 {
+        (1.0 - self.motion.halt_pose.leg_extension)
+            * (self.estimation.thigh_length + self.estimation.shank_length)
     }
 }
 

@@ -169,14 +169,34 @@ fn out_of_range_values_are_rejected_by_name() {
     }
 }
 
+/// The sole centre (trunk frame, m) of `side`'s leg in `config`'s halt pose with the leg
+/// roll and pitch set to `roll`, `pitch` (rad, not mirrored): the leg interface
+/// (Eqs. 1–5) and state estimation's forward kinematics, an independent path from the
+/// closed forms of `Config::kinematic_*_footstep_gain`.
+fn halt_sole(config: &Config, side: Side, roll: f64, pitch: f64) -> [f64; 3] {
+    use capture_step_core::estimation::kinematics::leg_forward_kinematics;
+    use capture_step_core::motion::leg_interface::{LegInterface, leg_joints_from_interface};
+    let halt = config.motion.halt_pose;
+    let leg = LegInterface {
+        extension: halt.leg_extension,
+        leg_roll: roll as f32,
+        leg_pitch: pitch as f32,
+        leg_yaw: 0.0,
+        foot_roll: -side.sign() * halt.foot_roll_outward,
+        foot_pitch: halt.foot_pitch,
+    };
+    let joints = leg_joints_from_interface(&leg);
+    let p =
+        leg_forward_kinematics(&config.estimation.kinematic_model(), side, &joints).sole_position;
+    [f64::from(p.x), f64::from(p.y), f64::from(p.z)]
+}
+
 /// `Config::kinematic_lateral_footstep_gain` against a second derivation: the leg
 /// interface (Eqs. 1–5) and the forward kinematics of state estimation, differentiated
 /// numerically in the leg roll at the halt pose. For the default robot, for the
 /// NimbRo-class model's gait (K5 0.1535, η 0.03, φ₀ 0.071) and for a kid-size leg.
 #[test]
 fn the_kinematic_gain_is_the_feet_lateral_rate() {
-    use capture_step_core::estimation::kinematics::leg_forward_kinematics;
-    use capture_step_core::motion::leg_interface::{LegInterface, leg_joints_from_interface};
     let mut nimbro = Config::default();
     nimbro.motion.lateral_swing_gain = 0.153_496_53;
     nimbro.motion.halt_pose.leg_extension = 0.03;
@@ -190,27 +210,12 @@ fn the_kinematic_gain_is_the_feet_lateral_rate() {
     kid.estimation.thigh_length = 0.16;
     kid.estimation.shank_length = 0.16;
     for config in [Config::default(), nimbro, kid] {
-        let model = config.estimation.kinematic_model();
         let halt = config.motion.halt_pose;
         let k5 = f64::from(config.motion.lateral_swing_gain);
         for side in [Side::Left, Side::Right] {
             let outward = -side.sign() * halt.leg_roll_outward;
-            let sole_y = |roll: f64| {
-                let leg = LegInterface {
-                    extension: halt.leg_extension,
-                    leg_roll: roll as f32,
-                    leg_pitch: halt.leg_pitch,
-                    leg_yaw: 0.0,
-                    foot_roll: -side.sign() * halt.foot_roll_outward,
-                    foot_pitch: halt.foot_pitch,
-                };
-                let joints = leg_joints_from_interface(&leg);
-                f64::from(
-                    leg_forward_kinematics(&model, side, &joints)
-                        .sole_position
-                        .y,
-                )
-            };
+            let pitch = f64::from(halt.leg_pitch);
+            let sole_y = |roll: f64| halt_sole(&config, side, roll, pitch)[1];
             let h = 0.02;
             let rate =
                 (sole_y(f64::from(outward) + h) - sole_y(f64::from(outward) - h)) / (2.0 * h);
@@ -335,8 +340,6 @@ fn out_of_range_sagittal_values_are_rejected_by_name() {
 /// kinematics: −K8 times the sole's forward rate in the leg pitch, at the halt pose.
 #[test]
 fn the_kinematic_sagittal_gain_is_the_feet_forward_rate() {
-    use capture_step_core::estimation::kinematics::leg_forward_kinematics;
-    use capture_step_core::motion::leg_interface::{LegInterface, leg_joints_from_interface};
     let mut lift = Config::default();
     lift.motion.sagittal_swing_gain = 0.102_669_22;
     lift.motion.halt_pose.leg_extension = 0.03;
@@ -348,26 +351,11 @@ fn the_kinematic_sagittal_gain_is_the_feet_forward_rate() {
     leaning.motion.halt_pose.leg_pitch = 0.2;
     leaning.motion.halt_pose.leg_extension = 0.15;
     for config in [Config::default(), lift, leaning] {
-        let model = config.estimation.kinematic_model();
         let halt = config.motion.halt_pose;
         let k8 = f64::from(config.motion.sagittal_swing_gain);
         for side in [Side::Left, Side::Right] {
-            let sole_x = |pitch: f64| {
-                let leg = LegInterface {
-                    extension: halt.leg_extension,
-                    leg_roll: -side.sign() * halt.leg_roll_outward,
-                    leg_pitch: pitch as f32,
-                    leg_yaw: 0.0,
-                    foot_roll: -side.sign() * halt.foot_roll_outward,
-                    foot_pitch: halt.foot_pitch,
-                };
-                let joints = leg_joints_from_interface(&leg);
-                f64::from(
-                    leg_forward_kinematics(&model, side, &joints)
-                        .sole_position
-                        .x,
-                )
-            };
+            let roll = f64::from(-side.sign() * halt.leg_roll_outward);
+            let sole_x = |pitch: f64| halt_sole(&config, side, roll, pitch)[0];
             let (p0, h) = (f64::from(halt.leg_pitch), 0.02);
             // Eq. (11) at the swing's end: pitch = −K8·A_x, so the foot's forward rate
             // per unit A_x is −K8·dx/dθ.

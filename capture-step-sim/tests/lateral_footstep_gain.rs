@@ -18,40 +18,12 @@ fn walk_20s(robot: &Robot, command: [f32; 3], seed: u64) -> WalkResult {
     run_robot(robot, &Scenario::walk(command, 20.0), seed, |_, _| Ok(())).expect("runs")
 }
 
-/// The lift CPG, fitted as `scripts/fit-robot.sh` fits (`gait`): open loop, seed 3,
-/// 30 s in place, at 0.2 forward, 0.2 left and 0.2 right, then `fit --velocity-delay 0.02
-/// --c-from-step-time --omega-from-footstep --sigma-from-footstep`.
+/// The lift CPG with the `gait` fit of `scripts/fit-robot.sh` (`common::gait_fit`).
 fn fitted_lift_robot() -> Robot {
     let shipped = Robot::load(common::robot_dir()).expect("loads");
     let lift = common::robot_dir().join("../../tuned/nimbro-op2-class-open-loop-lift.toml");
     let robot = capture_step_sim::tune::apply_overrides(&shipped, &lift).expect("layers");
-    let dir = tempfile::tempdir().expect("temporary folder");
-    let mut paths = Vec::new();
-    for (name, command) in [
-        ("in-place", [0.0, 0.0, 0.0]),
-        ("forward", [0.2, 0.0, 0.0]),
-        ("left", [0.0, 0.2, 0.0]),
-        ("right", [0.0, -0.2, 0.0]),
-    ] {
-        let mut scenario = Scenario::walk(command, 30.0);
-        scenario.closed_loop = false;
-        let result = run_robot(&robot, &scenario, 3, |_, _| Ok(())).expect("runs");
-        assert!(!result.summary.fell, "{name}: {:?}", result.summary);
-        let path = dir.path().join(format!("{name}.csv"));
-        capture_step_sim::log::write_csv(&path, &result.log).expect("writes");
-        paths.push(path);
-    }
-    let paths: Vec<&std::path::Path> = paths.iter().map(|p| p.as_path()).collect();
-    let options = capture_step_fit::FitOptions {
-        velocity_delay: 0.02,
-        c_from_step_time: true,
-        omega_from_footstep: true,
-        sigma_from_footstep: true,
-        ..capture_step_fit::FitOptions::default()
-    };
-    let report = capture_step_fit::fit_files(&paths, &options).expect("the open-loop logs fit");
-    let mut fitted = robot.clone();
-    fitted.config = capture_step_fit::fitted_config(&robot.config, &report, true);
+    let (fitted, _) = common::gait_fit(&robot);
     // δ of this gait is below the shipped min_step_width / 2 (measured: δ 0.106, ω 0.112);
     // the fit keeps the step limits valid.
     fitted

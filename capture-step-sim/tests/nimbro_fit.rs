@@ -28,37 +28,11 @@ fn walk_20s(robot: &Robot, command: [f32; 3], seed: u64) -> capture_step_sim::si
     run_robot(robot, &Scenario::walk(command, 20.0), seed, |_, _| Ok(())).expect("runs")
 }
 
-/// The `gait` fit of `scripts/fit-robot.sh` on this robot: open loop, seed 3, 30 s in
-/// place, at 0.2 forward, 0.2 left and 0.2 right, then `fit --velocity-delay 0.02
-/// --c-from-step-time --omega-from-footstep --sigma-from-footstep` with the robot's own
-/// config as the base.
+/// The `gait` fit of `scripts/fit-robot.sh` on this robot (`common::gait_fit`), checked
+/// for sanity and validity.
 fn fitted_robot() -> Robot {
     let robot = Robot::load(common::robot_dir()).expect("loads");
-    let dir = tempfile::tempdir().expect("temporary folder");
-    let mut paths = Vec::new();
-    for (name, command) in [
-        ("in-place", [0.0, 0.0, 0.0]),
-        ("forward", [0.2, 0.0, 0.0]),
-        ("left", [0.0, 0.2, 0.0]),
-        ("right", [0.0, -0.2, 0.0]),
-    ] {
-        let mut scenario = Scenario::walk(command, 30.0);
-        scenario.closed_loop = false;
-        let result = run_robot(&robot, &scenario, 3, |_, _| Ok(())).expect("runs");
-        assert!(!result.summary.fell, "{name}: {:?}", result.summary);
-        let path = dir.path().join(format!("{name}.csv"));
-        capture_step_sim::log::write_csv(&path, &result.log).expect("writes");
-        paths.push(path);
-    }
-    let paths: Vec<&std::path::Path> = paths.iter().map(|p| p.as_path()).collect();
-    let options = capture_step_fit::FitOptions {
-        velocity_delay: 0.02,
-        c_from_step_time: true,
-        omega_from_footstep: true,
-        sigma_from_footstep: true,
-        ..capture_step_fit::FitOptions::default()
-    };
-    let report = capture_step_fit::fit_files(&paths, &options).expect("the open-loop logs fit");
+    let (fitted, report) = common::gait_fit(&robot);
     // A sanity bound, not the fit's own arithmetic: C lies above √(g/h) for this robot's
     // CoM height (about 0.64 m: 3.9 1/s) and well below the hand-set 12.25 of its
     // config.toml, which is a closed-loop tuning knob, not a pendulum of this gait
@@ -68,8 +42,6 @@ fn fitted_robot() -> Robot {
     for p in [&report.alpha, &report.delta, &report.omega, &report.sigma] {
         assert!(p.value.is_finite() && p.std.is_finite(), "{p:?}");
     }
-    let mut fitted = robot.clone();
-    fitted.config = capture_step_fit::fitted_config(&robot.config, &report, true);
     fitted
         .config
         .validate()

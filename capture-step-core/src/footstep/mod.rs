@@ -277,7 +277,7 @@ impl FootstepController {
     pub fn update(&mut self, cfg: &FootstepConfig, input: &FootstepInput) -> FootstepOutput {
         let shape = cfg.shape();
         let filter_params = cfg.filter_params();
-        let constants = cfg.shape().constants(); // C_x, C_y
+        let constants = shape.constants(); // C_x, C_y
         let limits = StepLimits::of(cfg);
         let latency = cfg.latency;
         let dt = if input.dt > 0.0 && input.dt <= 10.0 * cfg.control_period {
