@@ -12,6 +12,9 @@
 #   gait.toml, gait.json      the one-C fit with C from the gait's step time and ω, σ
 #                             from its realised footstep (`--c-from-step-time
 #                             --omega-from-footstep --sigma-from-footstep`)
+#   gait-kinematic.toml       gait.toml with footstep control's divisors of Eqs. (32)–(33)
+#                             from the gait's kinematics (`--kinematic-footstep-gains`,
+#                             docs/paper-notes.md N16; derived, not fitted)
 #   plots/                    Fig. 5-style plots of the one-C fit
 #   survey-<variant>.json/.md the closed-loop survey of each variant and of the
 #                             robot's own config.toml ("shipped")
@@ -46,7 +49,7 @@ COMMANDS="${COMMANDS:-0,0,0;0.2,0,0;-0.2,0,0;0,0.2,0;0,-0.2,0;0,0,0.2;0,0,-0.2}"
 OUT="out/fit/$NAME"
 mkdir -p "$OUT/logs"
 # Nothing from an earlier run with other LOGS or options is fitted or walked again.
-rm -f "$OUT"/logs/*.csv "$OUT"/logs/*.json "$OUT"/{one-c,per-axis,gait,lateral}.{toml,json,txt} \
+rm -f "$OUT"/logs/*.csv "$OUT"/logs/*.json "$OUT"/{one-c,per-axis,gait,gait-kinematic,lateral}.{toml,json,txt} \
   "$OUT"/survey-*.md "$OUT"/survey-*.json
 if [ -n "${SIM:-}" ]; then
   sim="$SIM"
@@ -81,6 +84,10 @@ echo "== fit (one C from the step time, ω and σ from the realised footstep)" >
 "$sim" fit "$OUT"/logs/*.csv --base "$ROBOT/config.toml" "${base_overrides[@]}" \
   --velocity-delay 0.02 --c-from-step-time --omega-from-footstep --sigma-from-footstep \
   --out "$OUT/gait.toml" --json "$OUT/gait.json" | tee "$OUT/gait.txt" || true
+echo "== the same fit with the divisors of Eqs. (32)-(33) from the gait's kinematics" >&2
+"$sim" fit "$OUT"/logs/*.csv --base "$ROBOT/config.toml" "${base_overrides[@]}" \
+  --velocity-delay 0.02 --c-from-step-time --omega-from-footstep --sigma-from-footstep \
+  --kinematic-footstep-gains --out "$OUT/gait-kinematic.toml" | tee "$OUT/gait-kinematic.txt" || true
 
 # The lateral variant: the per-axis fit's lateral parameters for both axes, with the
 # one-C fit's σ, CoM offset and everything else (its whole configuration, which holds
@@ -131,4 +138,5 @@ survey shipped "${overrides[@]}"
 survey one-c --overrides "$OUT/one-c.toml"
 survey lateral --overrides "$OUT/lateral.toml"
 survey gait --overrides "$OUT/gait.toml"
+survey gait-kinematic --overrides "$OUT/gait-kinematic.toml"
 echo "wrote $OUT" >&2

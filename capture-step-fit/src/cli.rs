@@ -48,6 +48,13 @@ pub struct FitArgs {
     /// controller assumes (needs the optional `foot_x`, `foot_y` columns).
     #[arg(long)]
     pub scale_swing_gains: bool,
+    /// Set footstep control's divisors of Eqs. (32)–(33), `footstep.sagittal_footstep_gain`
+    /// and `footstep.lateral_footstep_gain`, to the gait's kinematic ones (how far the
+    /// swing moves the foot per unit A_x, A_y: K8 or K5 · (1 − η) · leg · cos(halt pitch or
+    /// roll)) instead of the paper's σ and ω − δ (docs/paper-notes.md N16); after
+    /// `--scale-swing-gains` if both are given.
+    #[arg(long)]
+    pub kinematic_footstep_gains: bool,
     /// Write a Fig. 5-style SVG per log into this folder (`<log file stem>.svg`).
     #[arg(long)]
     pub plot: Option<PathBuf>,
@@ -130,11 +137,16 @@ pub fn run(args: &FitArgs) -> Result<bool, crate::FitError> {
         &OutputOptions {
             correct_com_offset: !args.keep_com_offset,
             scale_swing_gains: args.scale_swing_gains,
+            kinematic_footstep_gains: args.kinematic_footstep_gains,
             toml: args.out.as_deref(),
             json: args.json.as_deref(),
         },
     )?;
-    for note in &written.gain_changes {
+    for note in written
+        .gain_changes
+        .iter()
+        .chain(&written.footstep_gain_changes)
+    {
         println!("{note}");
     }
     let valid = written.validation;

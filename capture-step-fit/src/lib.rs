@@ -938,6 +938,9 @@ pub struct OutputOptions<'a> {
     pub correct_com_offset: bool,
     /// Scale the swing gains by the realised footstep ([`scale_swing_gains`]).
     pub scale_swing_gains: bool,
+    /// Set footstep control's divisors of Eqs. (32)–(33) to the gait's kinematic ones
+    /// ([`set_kinematic_footstep_gains`]), after any swing-gain scaling.
+    pub kinematic_footstep_gains: bool,
     /// Write the configuration TOML here.
     pub toml: Option<&'a Path>,
     /// Write the JSON report here.
@@ -955,6 +958,40 @@ pub struct Written {
     pub validation: Result<(), capture_step_core::ConfigError>,
     /// The swing gains changed, one note each.
     pub gain_changes: Vec<String>,
+    /// The divisors of Eqs. (32)–(33) set from the gait's kinematics, one note each
+    /// (empty unless [`OutputOptions::kinematic_footstep_gains`]).
+    pub footstep_gain_changes: Vec<String>,
+}
+
+/// Sets `footstep.lateral_footstep_gain` and `footstep.sagittal_footstep_gain` (the
+/// divisors of Eqs. (33) and (32), `docs/paper-notes.md` N16) to
+/// [`capture_step_core::Config::kinematic_lateral_footstep_gain`] and
+/// [`capture_step_core::Config::kinematic_sagittal_footstep_gain`] of `config` itself:
+/// how far its CPG's swing moves the foot per unit amplitude, from its swing gains, leg
+/// lengths and halt pose. Call it after the swing gains are final (after
+/// [`scale_swing_gains`]); returns one note per divisor, with the fitted pendulum's own
+/// ω − δ and σ that the paper divides by instead.
+///
+/// The two values are derived from the configuration, not fitted from the logs, so they
+/// are not among [`FITTED_KEYS`]: a layer that sets them (such as the simulator's
+/// `tuned/*-kinematic.toml`) keeps the pendulum fitted.
+pub fn set_kinematic_footstep_gains(config: &mut capture_step_core::Config) -> Vec<String> {
+    let lateral = config.kinematic_lateral_footstep_gain();
+    let sagittal = config.kinematic_sagittal_footstep_gain();
+    let f = &mut config.footstep;
+    let notes = vec![
+        format!(
+            "footstep.lateral_footstep_gain = {lateral:.5} m (the gait's kinematics; the fit's omega - delta = {:.5} m)",
+            f.max_lateral_exchange - f.min_lateral_exchange
+        ),
+        format!(
+            "footstep.sagittal_footstep_gain = {sagittal:.5} m (the gait's kinematics; the fit's sigma = {:.5} m)",
+            f.sagittal_exchange
+        ),
+    ];
+    f.lateral_footstep_gain = lateral;
+    f.sagittal_footstep_gain = sagittal;
+    notes
 }
 
 /// The first line of every configuration file the fit writes starts with this, followed
@@ -997,6 +1034,11 @@ pub fn write_outputs(
         (Some(r), true) => scale_swing_gains(&mut config, r),
         _ => Vec::new(),
     };
+    let footstep_gain_changes = if options.kinematic_footstep_gains {
+        set_kinematic_footstep_gains(&mut config)
+    } else {
+        Vec::new()
+    };
     let (toml_path, json_path) = (options.toml, options.json);
     if let Some(path) = toml_path {
         let sagittal = report.c_x.map_or(String::new(), |c_x| {
@@ -1005,8 +1047,12 @@ pub fn write_outputs(
                 c_x.value, c_x.std
             )
         });
+        let kinematic: String = footstep_gain_changes
+            .iter()
+            .map(|note| format!("# Not fitted: {note}.\n"))
+            .collect();
         let text = format!(
-            "{FITTED_HEADER}{}.\n{sagittal}# C = {:.5} ± {:.5} 1/s, alpha = {:.5} ± {:.5} m, delta = {:.5} ± {:.5} m,\n# omega = {:.5} ± {:.5} m, sigma = {:.5} ± {:.5} m.\n{}",
+            "{FITTED_HEADER}{}.\n{sagittal}{kinematic}# C = {:.5} ± {:.5} 1/s, alpha = {:.5} ± {:.5} m, delta = {:.5} ± {:.5} m,\n# omega = {:.5} ± {:.5} m, sigma = {:.5} ± {:.5} m.\n{}",
             report.summary.logs.join(", "),
             report.c.value,
             report.c.std,
@@ -1032,5 +1078,6 @@ pub fn write_outputs(
         config,
         validation,
         gain_changes,
+        footstep_gain_changes,
     })
 }

@@ -184,4 +184,65 @@ fn the_binary_takes_the_gait_options_and_a_layered_base() {
     let c = report["C"]["value"].as_f64().expect("C");
     assert!((c - config.footstep.pendulum_constant as f64).abs() < 1e-5 * c);
     assert!((c - cfg.pendulum_constant as f64).abs() < 0.02 * c, "{c}");
+    assert_eq!(config.footstep.lateral_footstep_gain, 0.0);
+
+    // The same fit with `--kinematic-footstep-gains`: the file says which two values are
+    // not fitted, holds the gait's kinematic divisors of Eqs. (32)–(33), and is still
+    // a fitted file (the first line) that loads and validates.
+    let kinematic = dir.path().join("kinematic.toml");
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_capture-step-fit"))
+        .args(&args)
+        .arg("--base")
+        .arg(&robot)
+        .arg("--base-overrides")
+        .arg(&gait)
+        .args([
+            "--c-from-step-time",
+            "--omega-from-footstep",
+            "--sigma-from-footstep",
+            "--kinematic-footstep-gains",
+        ])
+        .arg("--out")
+        .arg(&kinematic)
+        .output()
+        .expect("run the binary");
+    assert!(output.status.success(), "{output:?}");
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(
+        stdout.contains("footstep.lateral_footstep_gain = "),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("footstep.sagittal_footstep_gain = "),
+        "{stdout}"
+    );
+    let text = std::fs::read_to_string(&kinematic).expect("toml");
+    assert!(capture_step_fit::fitted_from(&text).is_some());
+    assert_eq!(text.matches("# Not fitted: footstep.").count(), 2, "{text}");
+    let with: capture_step_core::Config = toml::from_str(&text).expect("a Config");
+    with.validate().expect("valid");
+    let leg = (1.0 - with.motion.halt_pose.leg_extension as f64)
+        * (with.estimation.thigh_length as f64 + with.estimation.shank_length as f64);
+    let g_y = with.motion.lateral_swing_gain as f64
+        * leg
+        * libm::cos(with.motion.halt_pose.leg_roll_outward as f64);
+    let g_x = with.motion.sagittal_swing_gain as f64
+        * leg
+        * libm::cos(with.motion.halt_pose.leg_pitch as f64);
+    assert!(
+        (with.footstep.lateral_footstep_gain as f64 - g_y).abs() < 1e-6,
+        "{g_y}"
+    );
+    assert!(
+        (with.footstep.sagittal_footstep_gain as f64 - g_x).abs() < 1e-6,
+        "{g_x}"
+    );
+    assert_eq!(
+        with.footstep.pendulum_constant,
+        config.footstep.pendulum_constant
+    );
+    assert_eq!(
+        with.footstep.sagittal_exchange,
+        config.footstep.sagittal_exchange
+    );
 }

@@ -227,6 +227,7 @@ fn per_axis_outputs_name_both_constants() {
         &OutputOptions {
             correct_com_offset: true,
             scale_swing_gains: false,
+            kinematic_footstep_gains: false,
             toml: Some(&toml_path),
             json: Some(&json_path),
         },

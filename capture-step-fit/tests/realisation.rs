@@ -132,6 +132,7 @@ fn a_gait_that_steps_longer_is_measured_and_the_sagittal_gain_is_scaled() {
         &base,
         &OutputOptions {
             scale_swing_gains: true,
+            kinematic_footstep_gains: false,
             ..OutputOptions::default()
         },
     )
@@ -305,4 +306,67 @@ fn omega_from_the_footstep_is_delta_plus_half_the_realised_widening() {
     // the CoM's ω agrees here too — within 1 % when measured; on the MuJoCo kid robot
     // it does not widen at all: capture-step-sim/README.md.)
     assert!(from_exchange.is_finite());
+}
+
+/// `OutputOptions::kinematic_footstep_gains` after `scale_swing_gains`: the divisors of
+/// Eqs. (32)–(33) are the closed forms K8·(1 − η)·(thigh + shank)·cos θ₀ and
+/// K5·(1 − η)·(thigh + shank)·cos φ₀ of the *scaled* swing gains, computed here in f64
+/// from the written configuration's own fields; every fitted key is what the fit
+/// writes without the option.
+#[test]
+fn the_kinematic_divisors_follow_the_scaled_swing_gains_and_leave_the_fit_alone() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let cfg = FootstepConfig::default();
+    let logs = write(dir.path(), &cfg, [1.3, 1.0], 10.0);
+    let paths: Vec<&std::path::Path> = logs.iter().map(|(p, _)| p.as_path()).collect();
+    let report = fit_files(&paths, &FitOptions::default()).expect("fit");
+    let mut base = capture_step_core::Config::default();
+    // A halt pose that leans and rolls, so that both cosines differ from 1.
+    base.motion.halt_pose.leg_pitch = 0.2;
+    base.motion.halt_pose.leg_roll_outward = 0.15;
+    base.motion.halt_pose.leg_extension = 0.08;
+    let out = |kinematic: bool| {
+        write_outputs(
+            &report,
+            &base,
+            &OutputOptions {
+                scale_swing_gains: true,
+                kinematic_footstep_gains: kinematic,
+                ..OutputOptions::default()
+            },
+        )
+        .expect("written")
+    };
+    let (plain, kinematic) = (out(false), out(true));
+    let c = &kinematic.config;
+    assert_eq!(plain.config.footstep.lateral_footstep_gain, 0.0);
+    assert_eq!(plain.config.footstep.sagittal_footstep_gain, 0.0);
+    assert!(plain.footstep_gain_changes.is_empty());
+    assert_eq!(kinematic.footstep_gain_changes.len(), 2);
+    // The sagittal swing gain was scaled (the distorted gait steps 1.3 times longer).
+    assert!(
+        relative_error(
+            c.motion.sagittal_swing_gain as f64,
+            base.motion.sagittal_swing_gain as f64
+        ) > 0.05
+    );
+    let leg = (1.0 - c.motion.halt_pose.leg_extension as f64)
+        * (c.estimation.thigh_length as f64 + c.estimation.shank_length as f64);
+    let g_x =
+        c.motion.sagittal_swing_gain as f64 * leg * libm::cos(c.motion.halt_pose.leg_pitch as f64);
+    let g_y = c.motion.lateral_swing_gain as f64
+        * leg
+        * libm::cos(c.motion.halt_pose.leg_roll_outward as f64);
+    eprintln!(
+        "g_x {} (closed form {g_x}), g_y {} ({g_y})",
+        c.footstep.sagittal_footstep_gain, c.footstep.lateral_footstep_gain
+    );
+    assert!(relative_error(c.footstep.sagittal_footstep_gain as f64, g_x) < 1e-5);
+    assert!(relative_error(c.footstep.lateral_footstep_gain as f64, g_y) < 1e-5);
+    kinematic.validation.expect("valid");
+    // Only the two divisors differ from the configuration written without the option.
+    let mut undo = *c;
+    undo.footstep.lateral_footstep_gain = 0.0;
+    undo.footstep.sagittal_footstep_gain = 0.0;
+    assert_eq!(undo, plain.config);
 }

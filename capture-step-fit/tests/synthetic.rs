@@ -181,6 +181,7 @@ fn far_parameters_and_a_com_offset_are_recovered_and_written_as_a_loadable_confi
         &OutputOptions {
             correct_com_offset: true,
             scale_swing_gains: true,
+            kinematic_footstep_gains: false,
             toml: Some(&toml_path),
             json: Some(&json_path),
         },
