@@ -19,9 +19,9 @@
 #   survey-<variant>.json/.md the closed-loop survey of each variant and of the
 #                             robot's own config.toml ("shipped")
 # Environment: ROBOT (folder, default the kid-size robot; its config.toml is the fit's
-# base), OVERRIDES (a partial config on top of it for the logs, the fit's base and the
-# "shipped" survey, e.g. a tuned gait; the output folder is then
-# out/fit/<robot>-<overrides' name>), LOGS (the open-loop logs, "VX,VY,VYAW:name ...",
+# base), OVERRIDES (partial configs on top of it for the logs, the fit's base and the
+# "shipped" survey, e.g. a tuned gait; several, space-separated, are layered in order;
+# the output folder is then out/fit/<robot>-<each override's name, joined by ->), LOGS (the open-loop logs, "VX,VY,VYAW:name ...",
 # default in place, 0.2 forward, 0.2 left and right), LOG_DURATION (s, default 30),
 # SEEDS (survey, default 3..6), SURVEY_DURATION (s, default 60), COMMANDS (survey,
 # default |V̌| = 0.2 in every direction), SURVEYS (1, or 0: logs and fits only, no
@@ -37,11 +37,11 @@ OVERRIDES="${OVERRIDES:-}"
 LOGS="${LOGS:-0,0,0:in-place 0.2,0,0:forward 0,0.2,0:left 0,-0.2,0:right}"
 overrides=()
 base_overrides=()
-if [ -n "$OVERRIDES" ]; then
-  NAME="$NAME-$(basename "$OVERRIDES" .toml)"
-  overrides=(--overrides "$OVERRIDES")
-  base_overrides=(--base-overrides "$OVERRIDES")
-fi
+for file in $OVERRIDES; do
+  NAME="$NAME-$(basename "$file" .toml)"
+  overrides+=(--overrides "$file")
+  base_overrides+=(--base-overrides "$file")
+done
 LOG_DURATION="${LOG_DURATION:-30}"
 SEEDS="${SEEDS:-3..6}"
 SURVEY_DURATION="${SURVEY_DURATION:-60}"

@@ -23,9 +23,10 @@ pub struct FitArgs {
     #[arg(long)]
     pub base: Option<PathBuf>,
     /// A partial configuration applied on top of `--base` (for example the tuned gait
-    /// the logs were recorded with: `walk --overrides FILE`).
+    /// the logs were recorded with: `walk --overrides FILE`); repeat the flag to layer
+    /// several, each on top of the one before, as `walk` does.
     #[arg(long, value_name = "FILE")]
-    pub base_overrides: Option<PathBuf>,
+    pub base_overrides: Vec<PathBuf>,
     /// Do not change `estimation.com_offset_x/y` by the fitted CoM offset.
     #[arg(long)]
     pub keep_com_offset: bool,

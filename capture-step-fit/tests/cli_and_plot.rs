@@ -123,8 +123,8 @@ fn configuration_layers_merge_in_order_and_an_error_names_the_file() {
 
 #[test]
 fn the_binary_takes_the_gait_options_and_a_layered_base() {
-    // Logs with the feet's poses; a base in two layers (a robot's config and a gait's
-    // overrides); C from the step time, ω and σ from the footstep.
+    // Logs with the feet's poses; a base in three layers (a robot's config, a gait's
+    // overrides and one more on top); C from the step time, ω and σ from the footstep.
     let dir = tempfile::tempdir().expect("temp dir");
     let cfg = FootstepConfig::default();
     let mut args = Vec::new();
@@ -145,6 +145,13 @@ fn the_binary_takes_the_gait_options_and_a_layered_base() {
     let gait = dir.path().join("gait.toml");
     std::fs::write(&robot, "[footstep]\nlatency = 0.02\n").expect("write");
     std::fs::write(&gait, "[motion]\nswing_lift_height = 0.037\n").expect("write");
+    // A third layer on top of the second: the flag repeats, later files win.
+    let third = dir.path().join("third.toml");
+    std::fs::write(
+        &third,
+        "[motion]\nswing_lift_height = 0.041\narm_swing_gain = 0.31\n",
+    )
+    .expect("write");
     let (out, json) = (dir.path().join("fitted.toml"), dir.path().join("fit.json"));
     let status = std::process::Command::new(env!("CARGO_BIN_EXE_capture-step-fit"))
         .args(&args)
@@ -152,6 +159,8 @@ fn the_binary_takes_the_gait_options_and_a_layered_base() {
         .arg(&robot)
         .arg("--base-overrides")
         .arg(&gait)
+        .arg("--base-overrides")
+        .arg(&third)
         .args([
             "--c-from-step-time",
             "--omega-from-footstep",
@@ -168,9 +177,10 @@ fn the_binary_takes_the_gait_options_and_a_layered_base() {
     assert!(capture_step_fit::fitted_from(&text).is_some());
     let config: capture_step_core::Config = toml::from_str(&text).expect("a Config");
     config.validate().expect("valid");
-    // Both layers of the base are kept.
+    // Every layer of the base is kept, in order.
     assert_eq!(config.footstep.latency, 0.02);
-    assert_eq!(config.motion.swing_lift_height, 0.037);
+    assert_eq!(config.motion.swing_lift_height, 0.041);
+    assert_eq!(config.motion.arm_swing_gain, 0.31);
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).expect("json")).expect("json");
     for key in [
@@ -196,6 +206,8 @@ fn the_binary_takes_the_gait_options_and_a_layered_base() {
         .arg(&robot)
         .arg("--base-overrides")
         .arg(&gait)
+        .arg("--base-overrides")
+        .arg(&third)
         .args([
             "--c-from-step-time",
             "--omega-from-footstep",
