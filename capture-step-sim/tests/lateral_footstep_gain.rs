@@ -151,3 +151,61 @@ fn both_kinematic_divisors_and_the_deadbeat_step_walk_every_direction() {
         );
     }
 }
+
+/// The stack without the forward falls: the lift CPG with the ankle feedback's K_d at
+/// 0.15 s (`tuned/nimbro-op2-class-ankle-damped.toml`) recorded and fitted together, the
+/// fit's kinematic divisors (`capture_step_fit::set_kinematic_footstep_gains`, what
+/// `fit --kinematic-footstep-gains` writes), then the deadbeat step with the sagittal ZMP
+/// bounds at ±0.045 m (`tuned/nimbro-op2-class-omni-footstep.toml`). Measured over 60 s at
+/// issue 8's seven commands: seeds 3–50 336 of 336, seeds 51–100 349 of 350; these 20 s
+/// walks on seeds 3–10: in place 0.005, 0.5 forward 0.040, 0.5 backward −0.0015 to
+/// −0.014 (each seed backward), sideways +0.039 / −0.023 m/s, turning +0.078 rad/s.
+/// With the ZMP bounds at ±0.03 the backward command walks forward (+0.003 m/s, 60 s).
+#[test]
+fn the_damped_ankle_stack_walks_every_direction_the_commanded_way() {
+    let shipped = Robot::load(common::robot_dir()).expect("loads");
+    let tuned = common::robot_dir().join("../../tuned");
+    let mut robot = shipped;
+    for layer in [
+        "nimbro-op2-class-open-loop-lift.toml",
+        "nimbro-op2-class-ankle-damped.toml",
+    ] {
+        robot =
+            capture_step_sim::tune::apply_overrides(&robot, &tuned.join(layer)).expect("layers");
+    }
+    assert_eq!(robot.config.motion.ankle_feedback.derivative_gain, 0.15);
+    let (mut fitted, _) = common::gait_fit(&robot);
+    let notes = capture_step_fit::set_kinematic_footstep_gains(&mut fitted.config);
+    assert_eq!(notes.len(), 2);
+    let omni = capture_step_sim::tune::apply_overrides(
+        &fitted,
+        &tuned.join("nimbro-op2-class-omni-footstep.toml"),
+    )
+    .expect("layers");
+    // The layer keeps the fit and the divisors.
+    let (f, g) = (&omni.config.footstep, &fitted.config.footstep);
+    assert_eq!(f.pendulum_constant, g.pendulum_constant);
+    assert_eq!(f.sagittal_exchange, g.sagittal_exchange);
+    assert_eq!(f.max_lateral_exchange, g.max_lateral_exchange);
+    assert_eq!(f.lateral_footstep_gain, g.lateral_footstep_gain);
+    assert_eq!(f.sagittal_footstep_gain, g.sagittal_footstep_gain);
+    assert_eq!(f.zmp_bounds.x_max, 0.045);
+    // (command, seed, which velocity: 0 vx, 1 vy, 2 vyaw, open interval it lies in)
+    for (command, seed, check) in [
+        ([0.0, 0.0, 0.0], 3, (0usize, -0.015, 0.015)),
+        ([-0.5, 0.0, 0.0], 4, (0, -1.0, 0.0)),
+        ([0.5, 0.0, 0.0], 5, (0, 0.02, 1.0)),
+        ([0.0, 0.5, 0.0], 6, (1, 0.01, 1.0)),
+        ([0.0, -0.5, 0.0], 7, (1, -1.0, -0.01)),
+        ([0.0, 0.0, 0.5], 8, (2, 0.03, 1.0)),
+    ] {
+        let result = walk_20s(&omni, command, seed);
+        let what = format!("{command:?}, seed {seed}");
+        assert!(!result.summary.fell, "{what}: {:?}", result.summary);
+        assert_finite(&result, &what);
+        let a = &result.summary.achieved;
+        let v = [a.vx, a.vy, a.vyaw][check.0];
+        eprintln!("{what}: vx {:.4}, vy {:.4}, vyaw {:.4}", a.vx, a.vy, a.vyaw);
+        assert!(v.is_finite() && v > check.1 && v < check.2, "{what}: {v}");
+    }
+}
