@@ -240,10 +240,90 @@ fn its_tuned_footstep_control_layers_on_a_fit_without_touching_the_fitted_values
         "{} against {kinematic}",
         layered.config.footstep.lateral_footstep_gain
     );
+    // So is its divisor of Eq. (32): K8·(1 − η)·(thigh + shank)·cos θ₀, rounded to 0.0660.
+    let kinematic = robot.config.kinematic_sagittal_footstep_gain();
+    assert!(
+        (layered.config.footstep.sagittal_footstep_gain - kinematic).abs() < 1e-4,
+        "{} against {kinematic}",
+        layered.config.footstep.sagittal_footstep_gain
+    );
     let dir = tempfile::tempdir().expect("temporary folder");
     let fitted = dir.path().join("one-c.toml");
     common::write_fitted_layer(&fitted, &kid_dir().join("config.toml"));
     let p =
         capture_step_sim::push::Provenance::of(&kid_dir().join("config.toml"), &[fitted, tuned]);
     assert!(p.fitted, "{p:?}");
+}
+
+/// The kid's shipped stack, as `scripts/fit-robot.sh` and the README build it: the one-C
+/// fit (open-loop logs of 30 s at seed 3 in place, 0.2 forward, ±0.2 sideways;
+/// `--velocity-delay 0.02 --omega-from-footstep`), then `tuned/kid-size-one-c-footstep.toml`.
+/// Its sagittal divisor of Eq. (32) (`footstep.sagittal_footstep_gain`, the gait's own
+/// K8·(1 − η)·(thigh + shank)·cos θ₀) keeps the walk that fell without it: 0.5 left,
+/// seed 31, fell at 9.4 s on the fit's σ. Measured at issue 8's seven commands, 60 s:
+/// 574 of 574 (seeds 3–10, 13–86) with the divisor, 559 of 574 without.
+#[test]
+fn the_sagittal_divisor_keeps_the_kid_walk_that_fell_on_sigma() {
+    use capture_step_sim::sim::run_robot;
+    let robot = Robot::load(kid_dir()).expect("loads");
+    let dir = tempfile::tempdir().expect("temporary folder");
+    let mut paths = Vec::new();
+    for (name, command) in [
+        ("forward", [0.2, 0.0, 0.0]),
+        ("in-place", [0.0, 0.0, 0.0]),
+        ("left", [0.0, 0.2, 0.0]),
+        ("right", [0.0, -0.2, 0.0]),
+    ] {
+        let mut scenario = Scenario::walk(command, 30.0);
+        scenario.closed_loop = false;
+        let result = run_robot(&robot, &scenario, 3, |_, _| Ok(())).expect("runs");
+        assert!(!result.summary.fell, "{name}: {:?}", result.summary);
+        let path = dir.path().join(format!("{name}.csv"));
+        capture_step_sim::log::write_csv(&path, &result.log).expect("writes");
+        paths.push(path);
+    }
+    let paths: Vec<&std::path::Path> = paths.iter().map(|p| p.as_path()).collect();
+    let options = capture_step_fit::FitOptions {
+        velocity_delay: 0.02,
+        omega_from_footstep: true,
+        ..capture_step_fit::FitOptions::default()
+    };
+    let report = capture_step_fit::fit_files(&paths, &options).expect("fits");
+    let mut fitted = robot.clone();
+    fitted.config = capture_step_fit::fitted_config(&robot.config, &report, true);
+    let tuned = kid_dir().join("../../tuned/kid-size-one-c-footstep.toml");
+    let stack = capture_step_sim::tune::apply_overrides(&fitted, &tuned).expect("layers");
+    let sigma = stack.config.footstep.sagittal_exchange;
+    assert!(
+        stack.config.footstep.sagittal_footstep_gain > 3.0 * sigma,
+        "the divisor {} against σ = {sigma}",
+        stack.config.footstep.sagittal_footstep_gain
+    );
+    let mut on_sigma = stack.clone();
+    on_sigma.config.footstep.sagittal_footstep_gain = 0.0;
+    let walk = |r: &Robot| {
+        run_robot(r, &Scenario::walk([0.0, 0.5, 0.0], 14.0), 31, |_, _| Ok(())).expect("runs")
+    };
+    let before = walk(&on_sigma);
+    eprintln!("on sigma: {:?}", before.summary.fell_at_s);
+    assert!(before.summary.fell, "{:?}", before.summary);
+    let after = walk(&stack);
+    eprintln!("on the divisor: vy {:.4}", after.summary.achieved.vy);
+    assert!(!after.summary.fell, "{:?}", after.summary);
+    assert!(
+        after.summary.achieved.vy > 0.05,
+        "{:?}",
+        after.summary.achieved
+    );
+    for row in &after.log {
+        let t = &row.telemetry;
+        assert!(
+            [t.amplitude.x, t.amplitude.y, t.step_time, t.zmp.x]
+                .iter()
+                .chain(row.targets.0.iter())
+                .all(|v| v.is_finite()),
+            "a non-finite value at {} s",
+            row.time
+        );
+    }
 }
