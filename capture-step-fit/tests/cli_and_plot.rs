@@ -153,21 +153,27 @@ fn the_binary_takes_the_gait_options_and_a_layered_base() {
     )
     .expect("write");
     let (out, json) = (dir.path().join("fitted.toml"), dir.path().join("fit.json"));
-    let status = std::process::Command::new(env!("CARGO_BIN_EXE_capture-step-fit"))
-        .args(&args)
-        .arg("--base")
-        .arg(&robot)
-        .arg("--base-overrides")
-        .arg(&gait)
-        .arg("--base-overrides")
-        .arg(&third)
-        .args([
-            "--c-from-step-time",
-            "--omega-from-footstep",
-            "--sigma-from-footstep",
-        ])
-        .arg("--out")
-        .arg(&out)
+    // The fit of these logs on the three-layer base, writing its config to `out`.
+    let fit = |out: &std::path::Path| {
+        let mut command = std::process::Command::new(env!("CARGO_BIN_EXE_capture-step-fit"));
+        command
+            .args(&args)
+            .arg("--base")
+            .arg(&robot)
+            .arg("--base-overrides")
+            .arg(&gait)
+            .arg("--base-overrides")
+            .arg(&third)
+            .args([
+                "--c-from-step-time",
+                "--omega-from-footstep",
+                "--sigma-from-footstep",
+            ])
+            .arg("--out")
+            .arg(out);
+        command
+    };
+    let status = fit(&out)
         .arg("--json")
         .arg(&json)
         .status()
@@ -200,22 +206,8 @@ fn the_binary_takes_the_gait_options_and_a_layered_base() {
     // not fitted, holds the gait's kinematic divisors of Eqs. (32)–(33), and is still
     // a fitted file (the first line) that loads and validates.
     let kinematic = dir.path().join("kinematic.toml");
-    let output = std::process::Command::new(env!("CARGO_BIN_EXE_capture-step-fit"))
-        .args(&args)
-        .arg("--base")
-        .arg(&robot)
-        .arg("--base-overrides")
-        .arg(&gait)
-        .arg("--base-overrides")
-        .arg(&third)
-        .args([
-            "--c-from-step-time",
-            "--omega-from-footstep",
-            "--sigma-from-footstep",
-            "--kinematic-footstep-gains",
-        ])
-        .arg("--out")
-        .arg(&kinematic)
+    let output = fit(&kinematic)
+        .arg("--kinematic-footstep-gains")
         .output()
         .expect("run the binary");
     assert!(output.status.success(), "{output:?}");

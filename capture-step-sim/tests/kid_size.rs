@@ -266,31 +266,14 @@ fn its_tuned_footstep_control_layers_on_a_fit_without_touching_the_fitted_values
 fn the_sagittal_divisor_keeps_the_kid_walk_that_fell_on_sigma() {
     use capture_step_sim::sim::run_robot;
     let robot = Robot::load(kid_dir()).expect("loads");
-    let dir = tempfile::tempdir().expect("temporary folder");
-    let mut paths = Vec::new();
-    for (name, command) in [
-        ("forward", [0.2, 0.0, 0.0]),
-        ("in-place", [0.0, 0.0, 0.0]),
-        ("left", [0.0, 0.2, 0.0]),
-        ("right", [0.0, -0.2, 0.0]),
-    ] {
-        let mut scenario = Scenario::walk(command, 30.0);
-        scenario.closed_loop = false;
-        let result = run_robot(&robot, &scenario, 3, |_, _| Ok(())).expect("runs");
-        assert!(!result.summary.fell, "{name}: {:?}", result.summary);
-        let path = dir.path().join(format!("{name}.csv"));
-        capture_step_sim::log::write_csv(&path, &result.log).expect("writes");
-        paths.push(path);
-    }
-    let paths: Vec<&std::path::Path> = paths.iter().map(|p| p.as_path()).collect();
-    let options = capture_step_fit::FitOptions {
-        velocity_delay: 0.02,
-        omega_from_footstep: true,
-        ..capture_step_fit::FitOptions::default()
-    };
-    let report = capture_step_fit::fit_files(&paths, &options).expect("fits");
-    let mut fitted = robot.clone();
-    fitted.config = capture_step_fit::fitted_config(&robot.config, &report, true);
+    let (fitted, _) = common::open_loop_fit(
+        &robot,
+        &capture_step_fit::FitOptions {
+            velocity_delay: 0.02,
+            omega_from_footstep: true,
+            ..capture_step_fit::FitOptions::default()
+        },
+    );
     let tuned = kid_dir().join("../../tuned/kid-size-one-c-footstep.toml");
     let stack = capture_step_sim::tune::apply_overrides(&fitted, &tuned).expect("layers");
     let sigma = stack.config.footstep.sagittal_exchange;

@@ -35,20 +35,39 @@ pub fn write_fitted_layer(path: &Path, config: &Path) {
     .expect("write");
 }
 
-/// The `gait` fit of `scripts/fit-robot.sh` on `robot`: open loop, seed 3, 30 s in place,
-/// at 0.2 forward, 0.2 left and 0.2 right (each must survive), then `fit --velocity-delay
-/// 0.02 --c-from-step-time --omega-from-footstep --sigma-from-footstep` with the robot's
-/// own config as the base. Returns the fitted robot (not validated) and the fit's report.
+/// The `gait` fit of `scripts/fit-robot.sh` on `robot` ([`open_loop_fit`] with `fit
+/// --velocity-delay 0.02 --c-from-step-time --omega-from-footstep --sigma-from-footstep`).
 #[cfg(feature = "mujoco")]
 pub fn gait_fit(
     robot: &capture_step_sim::Robot,
+) -> (capture_step_sim::Robot, capture_step_fit::FitReport) {
+    open_loop_fit(
+        robot,
+        &capture_step_fit::FitOptions {
+            velocity_delay: 0.02,
+            c_from_step_time: true,
+            omega_from_footstep: true,
+            sigma_from_footstep: true,
+            ..capture_step_fit::FitOptions::default()
+        },
+    )
+}
+
+/// The open-loop logs `scripts/fit-robot.sh` records (30 s at seed 3: in place, 0.2
+/// forward, ±0.2 sideways; in the order its `logs/*.csv` glob passes them to the fit),
+/// fitted with `options` onto the robot's own config. Returns the fitted robot (not
+/// validated) and the fit's report.
+#[cfg(feature = "mujoco")]
+pub fn open_loop_fit(
+    robot: &capture_step_sim::Robot,
+    options: &capture_step_fit::FitOptions,
 ) -> (capture_step_sim::Robot, capture_step_fit::FitReport) {
     use capture_step_sim::sim::{Scenario, run_robot};
     let dir = tempfile::tempdir().expect("temporary folder");
     let mut paths = Vec::new();
     for (name, command) in [
-        ("in-place", [0.0, 0.0, 0.0]),
         ("forward", [0.2, 0.0, 0.0]),
+        ("in-place", [0.0, 0.0, 0.0]),
         ("left", [0.0, 0.2, 0.0]),
         ("right", [0.0, -0.2, 0.0]),
     ] {
@@ -61,14 +80,7 @@ pub fn gait_fit(
         paths.push(path);
     }
     let paths: Vec<&Path> = paths.iter().map(|p| p.as_path()).collect();
-    let options = capture_step_fit::FitOptions {
-        velocity_delay: 0.02,
-        c_from_step_time: true,
-        omega_from_footstep: true,
-        sigma_from_footstep: true,
-        ..capture_step_fit::FitOptions::default()
-    };
-    let report = capture_step_fit::fit_files(&paths, &options).expect("the open-loop logs fit");
+    let report = capture_step_fit::fit_files(&paths, options).expect("the open-loop logs fit");
     let mut fitted = robot.clone();
     fitted.config = capture_step_fit::fitted_config(&robot.config, &report, true);
     (fitted, report)
