@@ -39,7 +39,7 @@ use crate::motion::ankle_feedback::TrunkTilt;
 use crate::motion::phase::StepRequest;
 use crate::motion::{MotionGenerator, MotionInput};
 use crate::telemetry::Telemetry;
-use crate::types::{Amplitude, Command, Exchange, JointTargets, Mode, Sensors};
+use crate::types::{Amplitude, Command, Exchange, JointTargets, Mode, Sensors, Zmp};
 
 /// The Capture Step controller: one [`tick`](Controller::tick) per control cycle.
 ///
@@ -272,6 +272,13 @@ impl Controller {
                     roll: estimate.trunk_roll,
                     pitch: estimate.trunk_pitch,
                 }),
+                // Z fed forward to the ankles (`motion.ankle_feedback.zmp_gain`) only
+                // while footstep control steps closed loop.
+                zmp: if stepping && !out.open_loop {
+                    out.zmp
+                } else {
+                    Zmp::default()
+                },
             },
         );
         self.executed_exchange = motion.executed_exchange;

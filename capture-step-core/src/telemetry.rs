@@ -34,11 +34,13 @@ pub struct Telemetry {
     /// Swing minus support sole height, m.
     pub foot_height_difference: f32,
     /// The ankle feedback's correction of both feet's roll this tick, rad, before the
-    /// gait weight scales it into the joint targets (`motion.ankle_feedback`; 0 while
-    /// it is off, slewing back to 0 without a trusted IMU).
+    /// gait weight scales it into the joint targets (`motion.ankle_feedback`, with its
+    /// ZMP feed-forward −k·Z_y; 0 while it is off, slewing back to 0 without a trusted
+    /// IMU).
     pub foot_correction_roll: f32,
     /// The ankle feedback's correction of both feet's pitch this tick, rad (positive:
-    /// the feet turned as the trunk's positive pitch, so a forward lean is pushed back).
+    /// the feet turned as the trunk's positive pitch, so a forward lean is pushed back;
+    /// with the ZMP feed-forward +k·Z_x).
     pub foot_correction_pitch: f32,
     /// rx: raw CoM state from state estimation (footstep frame).
     pub com_measured: ComState,

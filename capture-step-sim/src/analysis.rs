@@ -1,6 +1,7 @@
 //! What a run's log says beyond the summary: the footsteps footstep control commanded
 //! against the ones the robot made, how well footstep control knew the CoM state
-//! ([`state_error`]), and the support exchanges.
+//! ([`state_error`]), how much of its ZMP offset the robot made ([`zmp_realisation`]),
+//! and the support exchanges.
 //!
 //! **Commanded footstep** of a step (support frame of that step, m): footstep control's
 //! `c' + S'` — c' the LIPM prediction of the latency-compensated CoM state (telemetry
@@ -305,6 +306,78 @@ pub fn state_error(log: &[LogRow], observation_delay: f64, actuation_delay: f64)
     }
 }
 
+/// One axis of [`ZmpRealisation`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct AxisRealisation {
+    /// Least-squares slope of the true centre of pressure on Z (dimensionless): 1 when
+    /// the CoP moves with Z as the LIPM assumes, 0 when it ignores Z. A correlation,
+    /// not a cause: a CoP that follows the CoM state Z is computed from counts too.
+    pub slope: f64,
+    /// Pearson correlation of the CoP with Z.
+    pub correlation: f64,
+    /// Mean Z, m.
+    pub mean_zmp_m: f64,
+    /// Mean true CoP, m.
+    pub mean_cop_m: f64,
+}
+
+/// The ZMP offset Z footstep control counted on against the centre of pressure the
+/// robot made (docs/paper-notes.md N15).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct ZmpRealisation {
+    /// Ticks compared.
+    pub samples: usize,
+    /// Sagittal.
+    pub x: AxisRealisation,
+    /// Lateral.
+    pub y: AxisRealisation,
+}
+
+/// Z (telemetry `zmp`) against the true CoP (`true_cop_x/y`), both in the frame of the
+/// support foot state estimation reports, at the same tick, over the ticks in mode
+/// `walking`, closed loop, with the feet loaded and Z and the CoP finite. Zero
+/// variance of Z (the open loop) gives slope and correlation 0; `samples` says how many
+/// ticks there were.
+pub fn zmp_realisation(log: &[LogRow]) -> ZmpRealisation {
+    let rows: Vec<[f64; 4]> = log
+        .iter()
+        .filter(|r| r.telemetry.mode == Mode::Walking && r.telemetry.closed_loop)
+        .filter_map(|r| {
+            let z = r.telemetry.zmp;
+            let cop = r.truth.cop_in_support?;
+            Some([f64::from(z.x), cop[0], f64::from(z.y), cop[1]])
+        })
+        .filter(|v| v.iter().all(|x| x.is_finite()))
+        .collect();
+    let axis = |zi: usize, ci: usize| {
+        let n = rows.len() as f64;
+        if rows.is_empty() {
+            return AxisRealisation::default();
+        }
+        let mz = rows.iter().map(|v| v[zi]).sum::<f64>() / n;
+        let mc = rows.iter().map(|v| v[ci]).sum::<f64>() / n;
+        let (mut szz, mut scc, mut szc) = (0.0, 0.0, 0.0);
+        for v in &rows {
+            let (dz, dc) = (v[zi] - mz, v[ci] - mc);
+            szz += dz * dz;
+            scc += dc * dc;
+            szc += dz * dc;
+        }
+        let ratio = |num: f64, den: f64| if den > 0.0 { num / den } else { 0.0 };
+        AxisRealisation {
+            slope: ratio(szc, szz),
+            correlation: ratio(szc, libm::sqrt(szz * scc)),
+            mean_zmp_m: mz,
+            mean_cop_m: mc,
+        }
+    };
+    ZmpRealisation {
+        samples: rows.len(),
+        x: axis(0, 1),
+        y: axis(2, 3),
+    }
+}
+
 /// Ground-truth support exchanges: the indices of the log rows where `true_support`
 /// changes.
 pub fn true_exchanges(log: &[LogRow]) -> Vec<usize> {
@@ -317,7 +390,7 @@ pub fn true_exchanges(log: &[LogRow]) -> Vec<usize> {
 
 #[cfg(test)]
 mod tests {
-    use super::{state_error, within_step_limits};
+    use super::{state_error, within_step_limits, zmp_realisation};
     use crate::log::{LogRow, TruthState};
     use capture_step_core::footstep::FootstepConfig;
     use capture_step_core::types::ComState;
@@ -380,6 +453,50 @@ mod tests {
                 )
             })
             .collect()
+    }
+
+    #[test]
+    fn zmp_realisation_is_the_least_squares_line_of_the_cop_on_z() {
+        use capture_step_core::types::Zmp;
+        // CoP_x = 0.06 + 0.7·Z_x exactly; CoP_y = −0.5·Z_y + a term uncorrelated with
+        // Z_y (±0.01 alternating on a sequence of period 4 against Z_y of period 2
+        // shifted by a quarter): slope −0.5, and correlation −0.5·sd(Z) / sd(CoP).
+        let mut rows = log(400, [0.0; 4], |_| Side::Right);
+        for (k, row) in rows.iter_mut().enumerate() {
+            let zx = 0.04 * ((k % 7) as f64 - 3.0) / 3.0;
+            let zy = if k % 2 == 0 { 0.02 } else { -0.02 };
+            let other = if (k / 2) % 2 == 0 { 0.01 } else { -0.01 };
+            row.telemetry.closed_loop = true;
+            row.telemetry.zmp = Zmp {
+                x: zx as f32,
+                y: zy as f32,
+            };
+            row.truth.cop_in_support = Some([
+                0.06 + 0.7 * f64::from(zx as f32),
+                -0.5 * f64::from(zy as f32) + other,
+            ]);
+        }
+        // Ticks the comparison must skip: unloaded feet, the open loop, not walking.
+        rows[10].truth.cop_in_support = None;
+        rows[11].telemetry.closed_loop = false;
+        rows[12].telemetry.mode = Mode::Stopping;
+        rows[12].truth.cop_in_support = Some([9.0, 9.0]);
+        let r = zmp_realisation(&rows);
+        assert_eq!(r.samples, 397);
+        assert!((r.x.slope - 0.7).abs() < 1e-9, "{r:?}");
+        assert!((r.x.correlation - 1.0).abs() < 1e-9, "{r:?}");
+        assert!((r.x.mean_cop_m - (0.06 + 0.7 * r.x.mean_zmp_m)).abs() < 1e-9);
+        assert!((r.y.slope + 0.5).abs() < 2e-3, "{r:?}");
+        // sd(Z_y) = 0.02, sd(CoP_y) = sqrt(0.01² + 0.01²).
+        let expected = -0.5 * 0.02 / libm::sqrt(2.0e-4);
+        assert!((r.y.correlation - expected).abs() < 5e-3, "{r:?}");
+        // No closed-loop tick: zeros, not NaN.
+        for row in rows.iter_mut() {
+            row.telemetry.closed_loop = false;
+        }
+        let open = zmp_realisation(&rows);
+        assert_eq!(open.samples, 0);
+        assert_eq!((open.x.slope, open.y.correlation), (0.0, 0.0));
     }
 
     #[test]

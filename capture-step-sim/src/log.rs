@@ -131,6 +131,8 @@ impl LogRow {
                 h.push(format!("{prefix}_{}", j.name()));
             }
         }
+        h.push("true_cop_x".to_string());
+        h.push("true_cop_y".to_string());
         h
     }
 
@@ -232,6 +234,9 @@ impl LogRow {
         for v in s.joints {
             f(v);
         }
+        for v in s.cop_in_support.unwrap_or([f64::NAN; 2]) {
+            f(v);
+        }
         r
     }
 }
@@ -295,6 +300,11 @@ pub struct TruthState {
     pub com_in_support: [f64; 4],
     /// True joint angles in the core's convention, rad.
     pub joints: [f64; JOINT_COUNT],
+    /// The centre of pressure of the ground reaction (x, y, m) in the frame of
+    /// `com_in_support`, the frame footstep control's ZMP offset Z is expressed in: the
+    /// floor contacts weighted by their normal force. `None` while the feet carry less
+    /// than 1 N (in flight, or fallen on the trunk); NaN in the CSV.
+    pub cop_in_support: Option<[f64; 2]>,
 }
 
 #[cfg(test)]

@@ -14,7 +14,8 @@
 //!     --noise-scale 2 --latency 0.054 --imu-bias-deg 2 --weak-servo left_knee:0.5
 //! ```
 use capture_step_sim::analysis::{
-    FootstepError, StateError, footstep_error, footsteps, state_error,
+    FootstepError, StateError, ZmpRealisation, footstep_error, footsteps, state_error,
+    zmp_realisation,
 };
 use capture_step_sim::faults::{
     EncoderGlitch, FaultConfig, ServoDropout, WeakServo, parse_encoder_glitch, parse_imu_bias,
@@ -548,6 +549,8 @@ struct WalkOutput<'a> {
     segments: Option<Vec<SegmentResult>>,
     footstep_error: FootstepError,
     state_error: StateError,
+    /// Footstep control's ZMP offset against the true centre of pressure.
+    zmp_realisation: ZmpRealisation,
     /// Where the controller's parameters came from (the robot's config, the override
     /// layers, whether the pendulum is fitted), as a sweep's `conditions.parameters`.
     parameters: &'a Provenance,
@@ -646,6 +649,7 @@ fn run(cli: Cli) -> Result<(), SimError> {
                     robot.sensors.observation_delay,
                     robot.sensors.actuation_delay,
                 ),
+                zmp_realisation: zmp_realisation(&result.log),
                 parameters: &provenance,
             };
             let line = encode(&output)?;

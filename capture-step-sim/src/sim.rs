@@ -712,6 +712,34 @@ fn sole_pose(data: &MjData<Arc<MjModel>>, body: usize, foot_height: f64) -> ([f6
     )
 }
 
+/// The centre of pressure of the ground reaction (world x, y, m): the points of the
+/// contacts with the world body (the floor) weighted by their normal force
+/// (`mj_contactForce`, valid after a step). `None` when they carry less than 1 N.
+fn centre_of_pressure(data: &MjData<Arc<MjModel>>) -> Option<[f64; 2]> {
+    let body_of = data.model().geom_bodyid();
+    let on_floor = |geom: i32| {
+        usize::try_from(geom)
+            .ok()
+            .and_then(|g| body_of.get(g))
+            .is_some_and(|&b| b == 0)
+    };
+    let (mut load, mut x, mut y) = (0.0, 0.0, 0.0);
+    for (i, contact) in data.contact().iter().enumerate() {
+        if !(on_floor(contact.geom1) || on_floor(contact.geom2)) {
+            continue;
+        }
+        let Ok(force) = data.try_contact_force(i) else {
+            continue;
+        };
+        // The contact frame's first axis is the normal; the normal force is force[0].
+        let normal = force[0].max(0.0) * contact.frame[2].abs();
+        load += normal;
+        x += normal * contact.pos[0];
+        y += normal * contact.pos[1];
+    }
+    (load >= 1.0).then(|| [x / load, y / load])
+}
+
 /// A point and its velocity (world, m and m/s) in the horizontal frame with origin
 /// `origin` and x axis at heading `yaw` (rad, counter-clockwise from world x), as
 /// (x, ẋ, y, ẏ).
@@ -802,6 +830,10 @@ impl GroundTruth {
         }
         let swing_foot = [c * dx + s * dy, -s * dx + c * dy, dyaw];
         let com_in_support = in_heading_frame(com, com_velocity, sp, syaw);
+        let cop_in_support = centre_of_pressure(data).map(|cop| {
+            let f = in_heading_frame([cop[0], cop[1], 0.0], [0.0; 3], sp, syaw);
+            [f[0], f[2]]
+        });
         TruthState {
             com,
             com_velocity,
@@ -815,6 +847,7 @@ impl GroundTruth {
             swing_foot,
             com_in_support,
             joints: core.0,
+            cop_in_support,
         }
     }
 }

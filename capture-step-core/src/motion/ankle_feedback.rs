@@ -29,14 +29,29 @@
 //! foot — a forward lean (e > 0) is answered with the toes pressed down, which pushes the
 //! body back; the same about x for roll.
 //!
-//! Cost per tick when enabled: about 25 flops, no transcendental; when both gains are 0,
-//! one comparison.
+//! # The ZMP offset through the ankles ([`AnkleFeedback::zmp_gain`], off by default)
+//! The paper passes only A and T to the motion generator (Section 6.4.4: "the ZMP is not
+//! passed on to the Motion Generator"), trusting the step to place the centre of pressure
+//! where Eqs. (27)–(29) chose Z. On a robot whose steps do not (`docs/paper-notes.md`,
+//! N15) the model then counts on a push nothing makes. With `zmp_gain` = k > 0 the
+//! correction also carries a feed-forward of Z: the foot pitch moves by k·Z_x and the foot
+//! roll by −k·Z_y. A compliant position servo of stiffness K (N·m/rad) turns an angle
+//! offset c of a flat foot into an ankle torque K·c, which moves the centre of pressure by
+//! K·c / (m·g) under a robot of mass m, so k = m·g / K makes the centre of pressure move
+//! by Z: toes pressed down (c > 0) push it forward, the roll's sign moves it toward −y.
+//! The term shares the PD law's bound and slew limit, and is zero without a trusted
+//! attitude (the estimate Z was computed from is then poor as well).
+//!
+//! Cost per tick when enabled: about 30 flops, no transcendental; when both gains and
+//! `zmp_gain` are 0, one comparison.
 
 use crate::config_error::{ConfigError, check};
 use crate::math;
+use crate::types::Zmp;
 
-/// `motion.ankle_feedback.*`: the PD gains on the trunk tilt, the attitude it holds and
-/// the bounds. Both gains 0 (the default) turn it off.
+/// `motion.ankle_feedback.*`: the PD gains on the trunk tilt, the attitude it holds, the
+/// feed-forward of the ZMP offset and the bounds. All three gains 0 (the default) turn it
+/// off.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -63,6 +78,11 @@ pub struct AnkleFeedback {
     /// Fastest change of the correction (rad/s, [0.1, 100]): a jump of the estimated
     /// tilt moves the feet at most this fast, so the ankle targets stay continuous.
     pub max_correction_rate: f32,
+    /// k: foot-angle correction per metre of the ZMP offset Z footstep control chose
+    /// (rad/m, [0, 20]); pitch += k·Z_x, roll −= k·Z_y. m·g / K (robot mass m, one ankle
+    /// axis's servo stiffness K in N·m/rad) realises Z through the ankle torque; 0 (the
+    /// default) leaves Z to the steps, as the paper does.
+    pub zmp_gain: f32,
 }
 
 impl Default for AnkleFeedback {
@@ -76,6 +96,7 @@ impl Default for AnkleFeedback {
             max_correction: 0.3,
             rate_time_constant: 0.05,
             max_correction_rate: 5.0,
+            zmp_gain: 0.0,
         }
     }
 }
@@ -126,29 +147,53 @@ impl AnkleFeedback {
             0.1,
             100.0,
         )?;
+        check::range("motion.ankle_feedback.zmp_gain", self.zmp_gain, 0.0, 20.0)?;
         Ok(())
     }
 
     /// True when a gain is above zero.
     pub fn is_active(&self) -> bool {
-        self.proportional_gain > 0.0 || self.derivative_gain > 0.0
+        self.proportional_gain > 0.0 || self.derivative_gain > 0.0 || self.zmp_gain > 0.0
     }
 
     /// The foot-angle correction (rad, per axis, before the gait weight) for the
-    /// estimated tilt and its rate: `clamp(K_p·e + K_d·ė, ±max_correction)`, e the
-    /// deviation beyond the dead band. `None` (no trusted attitude) gives zero; a
-    /// non-finite angle or rate counts as the reference / zero.
-    pub fn correction(&self, tilt: Option<TrunkTilt>, rate: &TrunkTilt) -> TrunkTilt {
+    /// estimated tilt, its rate and the ZMP offset Z (m, support frame):
+    /// `clamp(K_p·e + K_d·ė + k·Z_x, ±max_correction)` in pitch and
+    /// `clamp(K_p·e + K_d·ė − k·Z_y, ±max_correction)` in roll, e the deviation beyond
+    /// the dead band. `None` (no trusted attitude) gives zero; a non-finite angle, rate
+    /// or offset counts as the reference / zero, an offset beyond ±[`MAX_ZMP_OFFSET`] as
+    /// that.
+    pub fn correction(&self, tilt: Option<TrunkTilt>, rate: &TrunkTilt, zmp: Zmp) -> TrunkTilt {
         match tilt {
             Some(tilt) => TrunkTilt {
-                roll: self.axis_correction(tilt.roll, self.reference_roll, rate.roll),
-                pitch: self.axis_correction(tilt.pitch, self.reference_pitch, rate.pitch),
+                roll: self.axis_correction(
+                    tilt.roll,
+                    self.reference_roll,
+                    rate.roll,
+                    -self.zmp_term(zmp.y),
+                ),
+                pitch: self.axis_correction(
+                    tilt.pitch,
+                    self.reference_pitch,
+                    rate.pitch,
+                    self.zmp_term(zmp.x),
+                ),
             },
             None => TrunkTilt::ZERO,
         }
     }
 
-    fn axis_correction(&self, angle: f32, reference: f32, rate: f32) -> f32 {
+    /// k·Z on one axis (rad), Z sanitised.
+    fn zmp_term(&self, offset: f32) -> f32 {
+        let offset = math::clamp(
+            math::finite_or(offset, 0.0),
+            -MAX_ZMP_OFFSET,
+            MAX_ZMP_OFFSET,
+        );
+        self.zmp_gain * offset
+    }
+
+    fn axis_correction(&self, angle: f32, reference: f32, rate: f32, feed_forward: f32) -> f32 {
         let error = math::finite_or(angle, reference) - reference;
         let beyond = if error > self.deadband {
             error - self.deadband
@@ -158,7 +203,8 @@ impl AnkleFeedback {
             0.0
         };
         let rate = math::clamp(math::finite_or(rate, 0.0), -MAX_TILT_RATE, MAX_TILT_RATE);
-        let correction = self.proportional_gain * beyond + self.derivative_gain * rate;
+        let correction =
+            self.proportional_gain * beyond + self.derivative_gain * rate + feed_forward;
         math::clamp(correction, -self.max_correction, self.max_correction)
     }
 }
@@ -184,6 +230,10 @@ impl TrunkTilt {
 
 /// The tilt rate estimate is bounded here (rad/s), whatever the input.
 pub const MAX_TILT_RATE: f32 = 10.0;
+
+/// A ZMP offset fed forward is bounded here (m, per axis), whatever the input; footstep
+/// control's own bounds are validated to at most this.
+pub const MAX_ZMP_OFFSET: f32 = 0.5;
 
 /// The ankle feedback's state: the tilt-rate estimator (a finite difference of
 /// successive tilts, low-passed) and the correction last applied. Plain data, bounded
@@ -229,13 +279,19 @@ impl AnkleFeedbackState {
     }
 
     /// One tick of the whole feedback: the rate estimate ([`Self::update`]), the PD
-    /// correction ([`AnkleFeedback::correction`]), then at most `max_correction_rate`·dt
+    /// correction with the ZMP feed-forward ([`AnkleFeedback::correction`]), then at most `max_correction_rate`·dt
     /// of change from the last correction, bounded by ±`max_correction` (again: a step
     /// from one value within it to another can round past it). Returns the correction to
     /// apply (rad).
-    pub fn step(&mut self, config: &AnkleFeedback, tilt: Option<TrunkTilt>, dt: f32) -> TrunkTilt {
+    pub fn step(
+        &mut self,
+        config: &AnkleFeedback,
+        tilt: Option<TrunkTilt>,
+        zmp: Zmp,
+        dt: f32,
+    ) -> TrunkTilt {
         self.update(tilt, dt, config.rate_time_constant);
-        let target = config.correction(tilt, &self.rate);
+        let target = config.correction(tilt, &self.rate, zmp);
         let dt = if dt > 0.0 { dt } else { 0.0 };
         let max_step = config.max_correction_rate * dt;
         let bound = config.max_correction;
@@ -276,33 +332,106 @@ mod tests {
         // Pitch 0.05 beyond the reference (0.03 beyond the 0.02 band), rate 0.3 rad/s:
         // 0.5·0.03 + 0.1·0.3 = 0.045. Roll 0.01 off the reference: inside the band, only
         // the rate −0.2 counts: 0.1·(−0.2) = −0.02.
-        let c = f.correction(Some(tilt(0.0, 0.13)), &tilt(-0.2, 0.3));
+        let c = f.correction(Some(tilt(0.0, 0.13)), &tilt(-0.2, 0.3), Zmp::default());
         assert!((c.pitch - 0.045).abs() < 1e-6, "{c:?}");
         assert!((c.roll + 0.02).abs() < 1e-6, "{c:?}");
         // Leaning back: the sign flips.
-        let c = f.correction(Some(tilt(-0.01, 0.03)), &TrunkTilt::ZERO);
+        let c = f.correction(Some(tilt(-0.01, 0.03)), &TrunkTilt::ZERO, Zmp::default());
         assert!((c.pitch - 0.5 * (0.03 - 0.08 + 0.02)).abs() < 1e-6, "{c:?}");
         assert_eq!(c.roll, 0.0);
         // Bounded by max_correction (0.3) on each axis.
-        let c = f.correction(Some(tilt(-2.0, 2.0)), &tilt(-9.0, 9.0));
+        let c = f.correction(Some(tilt(-2.0, 2.0)), &tilt(-9.0, 9.0), Zmp::default());
         assert_eq!((c.roll, c.pitch), (-0.3, 0.3));
     }
 
     #[test]
+    fn the_zmp_feed_forward_adds_k_times_z_with_the_pitch_and_roll_signs() {
+        // Inside the dead band and at rest only the feed-forward counts: pitch k·Z_x,
+        // roll −k·Z_y (k = 1.9 rad/m: 17.5 kg·9.81 m/s² over 89.6 N·m/rad ≈ 1.916).
+        let f = AnkleFeedback {
+            zmp_gain: 1.9,
+            ..on(0.5, 0.1)
+        };
+        assert!(f.is_active());
+        let level = Some(tilt(-0.01, 0.08));
+        let c = f.correction(level, &TrunkTilt::ZERO, Zmp { x: 0.04, y: -0.02 });
+        assert!((c.pitch - 1.9 * 0.04).abs() < 1e-6, "{c:?}");
+        assert!((c.roll - 1.9 * 0.02).abs() < 1e-6, "{c:?}");
+        // With a lean it adds to the PD law: 0.5·0.03 + 0.1·0.3 + 1.9·(−0.01).
+        let c = f.correction(
+            Some(tilt(-0.01, 0.13)),
+            &tilt(0.0, 0.3),
+            Zmp { x: -0.01, y: 0.0 },
+        );
+        assert!((c.pitch - (0.045 - 0.019)).abs() < 1e-6, "{c:?}");
+        assert_eq!(c.roll, 0.0);
+        // Only the feed-forward on: active, and bounded by max_correction (0.3), an
+        // offset beyond MAX_ZMP_OFFSET counts as that, a non-finite one as zero.
+        let only = AnkleFeedback {
+            zmp_gain: 20.0,
+            ..AnkleFeedback::default()
+        };
+        assert!(only.is_active());
+        let c = only.correction(
+            Some(TrunkTilt::ZERO),
+            &TrunkTilt::ZERO,
+            Zmp { x: 0.01, y: 0.01 },
+        );
+        assert!(
+            (c.pitch - 0.2).abs() < 1e-6 && (c.roll + 0.2).abs() < 1e-6,
+            "{c:?}"
+        );
+        let c = only.correction(
+            Some(TrunkTilt::ZERO),
+            &TrunkTilt::ZERO,
+            Zmp { x: 1e30, y: -1.0 },
+        );
+        assert_eq!((c.roll, c.pitch), (0.3, 0.3));
+        let small = AnkleFeedback {
+            zmp_gain: 0.5,
+            max_correction: 0.6,
+            ..AnkleFeedback::default()
+        };
+        let c = small.correction(
+            Some(TrunkTilt::ZERO),
+            &TrunkTilt::ZERO,
+            Zmp {
+                x: 9.0,
+                y: f32::NAN,
+            },
+        );
+        assert_eq!((c.roll, c.pitch), (0.0, 0.5 * MAX_ZMP_OFFSET));
+    }
+
+    #[test]
     fn no_trusted_attitude_means_no_correction() {
-        let f = on(1.0, 0.2);
-        assert_eq!(f.correction(None, &tilt(1.0, 1.0)), TrunkTilt::ZERO);
+        let f = AnkleFeedback {
+            zmp_gain: 2.0,
+            ..on(1.0, 0.2)
+        };
+        assert_eq!(
+            f.correction(None, &tilt(1.0, 1.0), Zmp { x: 0.1, y: 0.1 }),
+            TrunkTilt::ZERO
+        );
         // A non-finite angle counts as the reference, a non-finite rate as zero.
         let c = f.correction(
             Some(tilt(f32::NAN, f32::INFINITY)),
             &tilt(f32::NAN, -f32::INFINITY),
+            Zmp {
+                x: f32::NAN,
+                y: f32::INFINITY,
+            },
         );
         assert_eq!(c, TrunkTilt::ZERO);
         // Off (both gains zero): zero whatever the tilt.
         let off = AnkleFeedback::default();
         assert!(!off.is_active());
         assert_eq!(
-            off.correction(Some(tilt(0.4, -0.4)), &tilt(3.0, 3.0)),
+            off.correction(
+                Some(tilt(0.4, -0.4)),
+                &tilt(3.0, 3.0),
+                Zmp { x: 0.2, y: -0.2 }
+            ),
             TrunkTilt::ZERO
         );
     }
@@ -347,7 +476,7 @@ mod tests {
         let max_step = f.max_correction_rate * dt;
         let mut last = TrunkTilt::ZERO;
         for n in 1..=10 {
-            let c = state.step(&f, lean, dt);
+            let c = state.step(&f, lean, Zmp::default(), dt);
             assert!(
                 (c.pitch - last.pitch).abs() <= max_step + 1e-7,
                 "tick {n}: {c:?}"
@@ -358,7 +487,7 @@ mod tests {
             last = c;
         }
         // Losing the attitude: the correction returns to zero at the same rate.
-        let c = state.step(&f, None, dt);
+        let c = state.step(&f, None, Zmp::default(), dt);
         assert!((c.pitch - (0.23 - max_step)).abs() < 1e-6, "{c:?}");
     }
 
@@ -387,24 +516,25 @@ mod tests {
         #[test]
         fn tilt_rate_stays_finite_and_bounded(
             samples in proptest::collection::vec(
-                (wild_f32(0.5), wild_f32(0.5), wild_f32(0.01), any::<bool>()),
+                (wild_f32(0.5), wild_f32(0.5), wild_f32(0.01), any::<bool>(), wild_f32(0.1), wild_f32(0.05)),
                 1..60,
             ),
             tau in 0.001f32..1.0,
         ) {
-            let f = on(3.0, 1.0);
+            let f = AnkleFeedback { zmp_gain: 20.0, ..on(3.0, 1.0) };
             let mut estimator = AnkleFeedbackState::default();
             let mut stepped = AnkleFeedbackState::default();
-            for (roll, pitch, dt, present) in samples {
+            for (roll, pitch, dt, present, zmp_x, zmp_y) in samples {
                 let input = present.then_some(tilt(roll, pitch));
+                let zmp = Zmp { x: zmp_x, y: zmp_y };
                 estimator.update(input, dt, tau);
                 let rate = estimator.rate();
                 prop_assert!(rate.roll.is_finite() && rate.pitch.is_finite());
                 prop_assert!(rate.roll.abs() <= MAX_TILT_RATE && rate.pitch.abs() <= MAX_TILT_RATE);
-                let c = f.correction(input, &rate);
+                let c = f.correction(input, &rate, zmp);
                 prop_assert!(c.roll.is_finite() && c.pitch.is_finite());
                 prop_assert!(c.roll.abs() <= f.max_correction && c.pitch.abs() <= f.max_correction);
-                let applied = stepped.step(&f, input, dt);
+                let applied = stepped.step(&f, input, zmp, dt);
                 prop_assert!(applied.roll.is_finite() && applied.pitch.is_finite());
                 prop_assert!(applied.roll.abs() <= f.max_correction);
                 prop_assert!(applied.pitch.abs() <= f.max_correction);
@@ -415,7 +545,7 @@ mod tests {
     #[test]
     fn every_parameter_is_bounded_and_named() {
         type Breaker = fn(&mut AnkleFeedback, f32);
-        let cases: [(Breaker, &str, f32, f32); 8] = [
+        let cases: [(Breaker, &str, f32, f32); 9] = [
             (
                 |f, v| f.proportional_gain = v,
                 "proportional_gain",
@@ -439,6 +569,7 @@ mod tests {
                 0.05,
                 101.0,
             ),
+            (|f, v| f.zmp_gain = v, "zmp_gain", -0.1, 20.1),
         ];
         assert_eq!(AnkleFeedback::default().validate(), Ok(()));
         for (breaker, name, below, above) in cases {

@@ -10,7 +10,7 @@
 //! 4. the primitives (Eqs. 7–12 and the arm swing, [`primitives`]) give gait offsets in
 //!    interface space at each leg's own phase; targets = halt + w·offsets ([`halt`]);
 //! 5. with `motion.ankle_feedback` on, both feet's angles move by a PD law on the
-//!    estimated trunk tilt ([`ankle_feedback`]);
+//!    estimated trunk tilt, and by the ZMP offset fed forward ([`ankle_feedback`]);
 //! 6. soft limits in interface space, Eqs. 1–5 ([`leg_interface`]), head hold angles;
 //! 7. with a leg joint that stopped answering (`MotionInput::joint_valid`), the halt
 //!    pose solved around it at its last target ([`held_joints`]), weighted by 1 − w;
@@ -35,7 +35,7 @@ pub use config::{MIN_SWING_WINDOW_CONFIG, MotionConfig};
 use crate::config_error::{ConfigError, check};
 use crate::joints::{JointArray, JointId, Side};
 use crate::math::{self, PI};
-use crate::types::{Amplitude, Exchange};
+use crate::types::{Amplitude, Exchange, Zmp};
 use ankle_feedback::{AnkleFeedbackState, TrunkTilt};
 use leg_interface::{
     ArmInterface, LegInterface, arm_joints_from_interface, leg_joints_from_interface,
@@ -215,6 +215,11 @@ pub struct MotionInput {
     /// `None` without a trusted IMU: the correction returns to zero at
     /// `ankle_feedback.max_correction_rate`, and the rate estimate restarts.
     pub trunk_tilt: Option<TrunkTilt>,
+    /// The ZMP offset Z footstep control chose this tick (m, support frame; zero while
+    /// not stepping closed loop): fed forward to the foot angles when
+    /// `ankle_feedback.zmp_gain` > 0 ([`ankle_feedback`]), ignored otherwise. Non-finite
+    /// components count as 0.
+    pub zmp: Zmp,
     /// Which joints answered this cycle (`Sensors::joint_valid`). A leg joint that did
     /// not is taken as held at its last target, and the halt pose is solved around it
     /// ([`held_joints`]) as the gait weight falls; all `true` changes nothing.
@@ -411,7 +416,8 @@ impl MotionGenerator {
 
         let feedback = &cfg.ankle_feedback;
         let foot_correction = if feedback.is_active() {
-            self.ankle_feedback.step(feedback, input.trunk_tilt, dt)
+            self.ankle_feedback
+                .step(feedback, input.trunk_tilt, input.zmp, dt)
         } else {
             TrunkTilt::ZERO
         };
@@ -594,6 +600,7 @@ mod tests {
             safe_stop: false,
             joint_valid: JointArray::splat(true),
             trunk_tilt: None,
+            zmp: Zmp::default(),
         }
     }
 
@@ -836,6 +843,41 @@ mod tests {
         assert!((leaning.foot_correction.roll - 0.08).abs() < 1e-6);
         assert_ne!(leaning.joints, run(&on, None).joints);
         assert_eq!(run(&on, None).joints, run(&off, None).joints);
+    }
+
+    #[test]
+    fn the_zmp_offset_reaches_the_feet_only_with_its_gain() {
+        let off = cfg();
+        let mut on = cfg();
+        on.ankle_feedback.zmp_gain = 1.9;
+        let level = Some(TrunkTilt::ZERO);
+        let zmp = Zmp { x: 0.04, y: -0.02 };
+        let run = |config: &MotionConfig, zmp: Zmp| {
+            let mut generator = MotionGenerator::new(config).unwrap();
+            let mut last = None;
+            for _ in 0..200 {
+                last = Some(generator.update(
+                    config,
+                    &MotionInput {
+                        trunk_tilt: level,
+                        zmp,
+                        ..walking(Amplitude::ZERO, f32::NAN)
+                    },
+                ));
+            }
+            last.unwrap()
+        };
+        // Off (the default): bit-identical whatever Z.
+        assert_eq!(run(&off, zmp).joints, run(&off, Zmp::default()).joints);
+        // On: pitch k·Z_x = 0.076, roll −k·Z_y = 0.038, and the feet move by it.
+        let realised = run(&on, zmp);
+        assert!((realised.foot_correction.pitch - 0.076).abs() < 1e-6);
+        assert!((realised.foot_correction.roll - 0.038).abs() < 1e-6);
+        assert_ne!(realised.joints, run(&on, Zmp::default()).joints);
+        assert_eq!(
+            run(&on, Zmp::default()).joints,
+            run(&off, Zmp::default()).joints
+        );
     }
 
     #[test]
@@ -1082,6 +1124,7 @@ mod tests {
                     safe_stop: false,
                     joint_valid: JointArray::splat(true),
                     trunk_tilt: None,
+                    zmp: Zmp::default(),
                 },
             );
             since = out.time_since_exchange;
@@ -1287,6 +1330,7 @@ mod tests {
                 safe_stop,
                 joint_valid: JointArray(valid),
                 trunk_tilt: None,
+                zmp: Zmp::default(),
             })
     }
 
@@ -1347,6 +1391,7 @@ mod tests {
                     safe_stop: false,
                     joint_valid: JointArray::splat(true),
                     trunk_tilt: None,
+                    zmp: Zmp::default(),
                 };
                 let out = g.update(&config, &input);
                 for ((j, q), p) in out.joints.iter().zip(prev.0.iter()) {
