@@ -5,7 +5,8 @@
 //! - `top_view.svg`: the true CoM path and the footsteps (true ankle positions of the
 //!   new support foot at every ground-truth support exchange), world frame;
 //! - `time_traces.svg`: over time, the lateral and sagittal CoM (measured, filtered,
-//!   support-foot frame), the ZMP offset Z, the swing amplitude A, and the command;
+//!   support-foot frame), the ZMP offset Z, Z_x against the true centre of pressure,
+//!   the swing amplitude A, and the command;
 //!   thin grey lines mark the support exchanges state estimation reported;
 //! - `com_lateral.svg`: a Fig. 5-style lateral CoM trajectory over a few steps: measured
 //!   and filtered against the LIPM reference (the nominal orbit through the nominal
@@ -230,7 +231,9 @@ fn panel(
     for (label, color, f) in series {
         chart
             .draw_series(LineSeries::new(
-                log.iter().map(|r| (r.time, f(r))),
+                log.iter()
+                    .map(|r| (r.time, f(r)))
+                    .filter(|(_, v)| v.is_finite()),
                 color.stroke_width(1),
             ))?
             .label(label)
@@ -246,18 +249,18 @@ fn panel(
 }
 
 fn time_traces(path: &Path, log: &[LogRow], title: &str) -> PlotResult {
-    let root = SVGBackend::new(path, (1200, 1250)).into_drawing_area();
+    let root = SVGBackend::new(path, (1200, 1500)).into_drawing_area();
     root.fill(&WHITE)?;
     let root = root.titled(
         &format!("Time traces — {title} (grey lines: support exchanges, state estimation)"),
         ("sans-serif", 18),
     )?;
-    let panels = root.split_evenly((5, 1));
+    let panels = root.split_evenly((6, 1));
     let ex = estimated_exchanges(log);
     let f = |g: fn(&LogRow) -> f32| -> Box<dyn Fn(&LogRow) -> f64> {
         Box::new(move |r| f64::from(g(r)))
     };
-    let rows: [(&str, Vec<Series>, f64); 5] = [
+    let rows: [(&str, Vec<Series>, f64); 6] = [
         (
             "lateral CoM y (m, support frame)",
             vec![
@@ -279,6 +282,18 @@ fn time_traces(path: &Path, log: &[LogRow], title: &str) -> PlotResult {
             vec![
                 ("Z_x", BLUE, f(|r| r.telemetry.zmp.x)),
                 ("Z_y", RED, f(|r| r.telemetry.zmp.y)),
+            ],
+            0.02,
+        ),
+        (
+            "sagittal: Z_x and the true CoP (m, support frame)",
+            vec![
+                ("Z_x (the model's)", BLUE, f(|r| r.telemetry.zmp.x)),
+                (
+                    "true centre of pressure x",
+                    DARK,
+                    Box::new(|r: &LogRow| r.truth.cop_in_support.map_or(f64::NAN, |c| c[0])),
+                ),
             ],
             0.02,
         ),

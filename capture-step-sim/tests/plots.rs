@@ -14,11 +14,16 @@ fn walk_plots_are_written_and_labelled() {
         Ok(())
     })
     .expect("runs");
+    // Ticks with the feet unloaded (no centre of pressure), as in a flight or a fall.
+    let mut log = result.log;
+    for row in log.iter_mut().step_by(7) {
+        row.truth.cop_in_support = None;
+    }
     let dir = tempfile::tempdir().expect("temporary folder");
     let out = dir.path().join("plots");
     let files = write_walk_plots(
         &out,
-        &result.log,
+        &log,
         "test run",
         robot.config.footstep.pendulum_constant,
     )
@@ -57,6 +62,9 @@ fn walk_plots_are_written_and_labelled() {
             ],
         ),
     ];
+    // The true centre of pressure is drawn against Z_x, also with unloaded ticks.
+    let traces = std::fs::read_to_string(out.join("time_traces.svg")).expect("reads");
+    assert!(traces.contains("true centre of pressure x"));
     for (name, texts) in expect {
         let svg = std::fs::read_to_string(out.join(name)).expect("reads");
         assert!(svg.len() > 5_000, "{name}: {} bytes", svg.len());
