@@ -5,7 +5,8 @@
 //! (tested: 1 thread against 2).
 
 use crate::analysis::{
-    ComStateError, FootstepError, StateError, footstep_error, footsteps, state_error,
+    ComStateError, FootstepError, StateError, ZmpRealisation, footstep_error, footsteps,
+    state_error, zmp_realisation,
 };
 use crate::error::SimError;
 use crate::robot::Robot;
@@ -38,6 +39,8 @@ pub struct RunResult {
     pub footstep_error: FootstepError,
     /// How well footstep control knew the CoM state (against ground truth).
     pub state_error: StateError,
+    /// Footstep control's ZMP offset against the true centre of pressure.
+    pub zmp_realisation: ZmpRealisation,
 }
 
 /// One command's aggregate over the seeds.
@@ -169,6 +172,7 @@ pub fn rollout(robot: &Robot, scenario: &Scenario, seed: u64) -> Result<RunResul
             robot.sensors.observation_delay,
             robot.sensors.actuation_delay,
         ),
+        zmp_realisation: zmp_realisation(&result.log),
     })
 }
 

@@ -48,6 +48,14 @@ fn a_survey_is_the_same_on_one_and_two_threads() {
         one.runs
     );
     assert!(one.runs.iter().all(|r| r.footstep_error.steps > 0));
+    // Closed loop, every run compares its ZMP offset with the true CoP.
+    assert!(one.runs.iter().all(|r| {
+        let z = &r.zmp_realisation;
+        z.samples > 100
+            && [z.x.slope, z.x.correlation, z.y.slope, z.y.correlation]
+                .iter()
+                .all(|v| v.is_finite() && *v != 0.0)
+    }));
     assert_eq!(one.summary.len(), 2);
     assert!(one.summary.iter().all(|s| s.runs == 3));
     let t = table(&one);
