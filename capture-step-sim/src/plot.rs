@@ -330,7 +330,7 @@ fn time_traces(path: &Path, log: &[LogRow], title: &str) -> PlotResult {
 
 /// Fig. 14-style traces through a push: from 1 s before it to the end of the run, the
 /// lateral and sagittal CoM (measured, filtered; support frame), the ZMP offset Z, the
-/// swing amplitude A and the true trunk tilt, with the pulse shaded red and the support
+/// true centre of pressure, the swing amplitude A and the true trunk tilt, with the pulse shaded red and the support
 /// exchanges state estimation reported as grey lines.
 pub fn write_push_traces(
     path: &Path,
@@ -363,18 +363,18 @@ fn push_traces(
     title: &str,
     applied: &crate::push::AppliedPush,
 ) -> PlotResult {
-    let root = SVGBackend::new(path, (1200, 1250)).into_drawing_area();
+    let root = SVGBackend::new(path, (1200, 1500)).into_drawing_area();
     root.fill(&WHITE)?;
     let root = root.titled(
         &format!("Through the push — {title} (red: the pulse; grey: support exchanges)"),
         ("sans-serif", 18),
     )?;
-    let panels = root.split_evenly((5, 1));
+    let panels = root.split_evenly((6, 1));
     let ex = estimated_exchanges(log);
     let f = |g: fn(&LogRow) -> f32| -> Box<dyn Fn(&LogRow) -> f64> {
         Box::new(move |r| f64::from(g(r)))
     };
-    let rows: [(&str, Vec<Series>, f64); 5] = [
+    let rows: [(&str, Vec<Series>, f64); 6] = [
         (
             "lateral CoM y (m, support frame)",
             vec![
@@ -396,6 +396,22 @@ fn push_traces(
             vec![
                 ("Z_x", BLUE, f(|r| r.telemetry.zmp.x)),
                 ("Z_y", RED, f(|r| r.telemetry.zmp.y)),
+            ],
+            0.02,
+        ),
+        (
+            "the true centre of pressure (m, support frame)",
+            vec![
+                (
+                    "CoP x",
+                    BLUE,
+                    Box::new(|r: &LogRow| r.truth.cop_in_support.map_or(f64::NAN, |c| c[0])),
+                ),
+                (
+                    "CoP y",
+                    RED,
+                    Box::new(|r: &LogRow| r.truth.cop_in_support.map_or(f64::NAN, |c| c[1])),
+                ),
             ],
             0.02,
         ),

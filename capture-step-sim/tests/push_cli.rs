@@ -66,6 +66,7 @@ fn push_writes_json_csv_and_plots() {
     assert!(plots.join("time_traces.svg").exists());
     let svg = std::fs::read_to_string(plots.join("push_traces.svg")).expect("push traces");
     assert!(svg.contains("Through the push") && svg.contains("true trunk tilt"));
+    assert!(svg.contains("the true centre of pressure"));
 }
 
 #[test]
