@@ -335,9 +335,9 @@ pub struct ZmpRealisation {
 
 /// Z (telemetry `zmp`) against the true CoP (`true_cop_x/y`), both in the frame of the
 /// support foot state estimation reports, at the same tick, over the ticks in mode
-/// `walking`, closed loop, with the feet loaded and Z and the CoP finite. Zero
-/// variance of Z (the open loop) gives slope and correlation 0; `samples` says how many
-/// ticks there were.
+/// `walking`, closed loop, with the feet loaded and Z and the CoP finite. No such tick,
+/// or a constant Z (zero ZMP bounds), gives slope and correlation 0; `samples` says how
+/// many ticks there were.
 pub fn zmp_realisation(log: &[LogRow]) -> ZmpRealisation {
     let rows: Vec<[f64; 4]> = log
         .iter()
@@ -459,8 +459,8 @@ mod tests {
     fn zmp_realisation_is_the_least_squares_line_of_the_cop_on_z() {
         use capture_step_core::types::Zmp;
         // CoP_x = 0.06 + 0.7·Z_x exactly; CoP_y = −0.5·Z_y + a term uncorrelated with
-        // Z_y (±0.01 alternating on a sequence of period 4 against Z_y of period 2
-        // shifted by a quarter): slope −0.5, and correlation −0.5·sd(Z) / sd(CoP).
+        // Z_y (±0.01 in the pattern + + − −, against Z_y's + −: their products cancel
+        // over every four ticks): slope −0.5, and correlation −0.5·sd(Z) / sd(CoP).
         let mut rows = log(400, [0.0; 4], |_| Side::Right);
         for (k, row) in rows.iter_mut().enumerate() {
             let zx = 0.04 * ((k % 7) as f64 - 3.0) / 3.0;

@@ -731,7 +731,8 @@ fn centre_of_pressure(data: &MjData<Arc<MjModel>>) -> Option<[f64; 2]> {
         let Ok(force) = data.try_contact_force(i) else {
             continue;
         };
-        // The contact frame's first axis is the normal; the normal force is force[0].
+        // The contact frame's first axis is the normal and force[0] the force along it;
+        // its vertical part weighs the point (a NaN force counts as none).
         let normal = force[0].max(0.0) * contact.frame[2].abs();
         load += normal;
         x += normal * contact.pos[0];

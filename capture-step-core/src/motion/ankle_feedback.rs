@@ -279,10 +279,10 @@ impl AnkleFeedbackState {
     }
 
     /// One tick of the whole feedback: the rate estimate ([`Self::update`]), the PD
-    /// correction with the ZMP feed-forward ([`AnkleFeedback::correction`]), then at most `max_correction_rate`·dt
-    /// of change from the last correction, bounded by ±`max_correction` (again: a step
-    /// from one value within it to another can round past it). Returns the correction to
-    /// apply (rad).
+    /// correction with the ZMP feed-forward ([`AnkleFeedback::correction`]), then at
+    /// most `max_correction_rate`·dt of change from the last correction, bounded by
+    /// ±`max_correction` (again: a step from one value within it to another can round
+    /// past it). Returns the correction to apply (rad).
     pub fn step(
         &mut self,
         config: &AnkleFeedback,
