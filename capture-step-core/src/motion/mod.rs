@@ -809,6 +809,16 @@ mod tests {
         );
     }
 
+    /// The output after 200 ticks of the same input from a fresh generator.
+    fn settled(config: &MotionConfig, input: &MotionInput) -> MotionOutput {
+        let mut generator = MotionGenerator::new(config).unwrap();
+        let mut last = generator.update(config, input);
+        for _ in 1..200 {
+            last = generator.update(config, input);
+        }
+        last
+    }
+
     #[test]
     fn ankle_feedback_off_ignores_the_tilt_and_on_uses_it() {
         let off = cfg();
@@ -820,18 +830,13 @@ mod tests {
             pitch: 0.3,
         });
         let run = |config: &MotionConfig, tilt: Option<TrunkTilt>| {
-            let mut generator = MotionGenerator::new(config).unwrap();
-            let mut last = None;
-            for _ in 0..200 {
-                last = Some(generator.update(
-                    config,
-                    &MotionInput {
-                        trunk_tilt: tilt,
-                        ..walking(Amplitude::ZERO, f32::NAN)
-                    },
-                ));
-            }
-            last.unwrap()
+            settled(
+                config,
+                &MotionInput {
+                    trunk_tilt: tilt,
+                    ..walking(Amplitude::ZERO, f32::NAN)
+                },
+            )
         };
         // Off (the default): bit-identical whatever the tilt.
         assert_eq!(run(&off, lean).joints, run(&off, None).joints);
@@ -853,19 +858,14 @@ mod tests {
         let level = Some(TrunkTilt::ZERO);
         let zmp = Zmp { x: 0.04, y: -0.02 };
         let run = |config: &MotionConfig, zmp: Zmp| {
-            let mut generator = MotionGenerator::new(config).unwrap();
-            let mut last = None;
-            for _ in 0..200 {
-                last = Some(generator.update(
-                    config,
-                    &MotionInput {
-                        trunk_tilt: level,
-                        zmp,
-                        ..walking(Amplitude::ZERO, f32::NAN)
-                    },
-                ));
-            }
-            last.unwrap()
+            settled(
+                config,
+                &MotionInput {
+                    trunk_tilt: level,
+                    zmp,
+                    ..walking(Amplitude::ZERO, f32::NAN)
+                },
+            )
         };
         // Off (the default): bit-identical whatever Z.
         assert_eq!(run(&off, zmp).joints, run(&off, Zmp::default()).joints);
