@@ -358,8 +358,10 @@ pub fn parse_parameters(config: &Config, entries: &[String]) -> Result<Vec<Param
 }
 
 /// `robot` with the partial controller configuration in `path` (a file `tune` wrote,
-/// or any `config.toml` fragment) applied on top of its own, then validated. Errors
-/// name the file and the field.
+/// or any `config.toml` fragment) applied on top of its own, then validated: by the core
+/// (`Controller::new`) and against the robot's IMU (the attitude source must match
+/// `sensors.imu` in `joints.toml`, as when the robot is loaded; a mismatch would reject
+/// every IMU reading). Errors name the file and the field.
 pub fn apply_overrides(robot: &Robot, path: &std::path::Path) -> Result<Robot, SimError> {
     let toml_error = |e: &dyn std::fmt::Display| SimError::Toml {
         path: path.to_path_buf(),
@@ -376,6 +378,10 @@ pub fn apply_overrides(robot: &Robot, path: &std::path::Path) -> Result<Robot, S
         .try_into()
         .map_err(|e: toml::de::Error| toml_error(&e))?;
     Controller::new(&config).map_err(|e| crate::robot::config_error(path, &e))?;
+    robot
+        .sensors
+        .check_against(&config)
+        .map_err(|(field, message)| SimError::field(path, field, message))?;
     let mut out = robot.clone();
     out.config = config;
     Ok(out)

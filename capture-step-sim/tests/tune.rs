@@ -5,6 +5,7 @@
 
 mod common;
 
+use capture_step_core::estimation::AttitudeSource;
 use capture_step_sim::Robot;
 use capture_step_sim::push::{DIRECTIONS, push_run};
 use capture_step_sim::survey::thread_pool;
@@ -94,6 +95,36 @@ fn bad_parameters_are_errors_naming_them() {
         e.contains("bad.toml") && e.contains("motion.swing_lift_hieght"),
         "{e}"
     );
+}
+
+/// An override that switches the attitude source away from what the robot's IMU
+/// delivers (here: fused attitude for a raw gyro + accelerometer) is refused like the
+/// same mismatch in the robot's own `config.toml`; before, it loaded and every IMU
+/// reading was rejected (`IMU_INVALID` on every tick, the ankle feedback silent).
+#[test]
+fn an_override_that_does_not_match_the_robots_imu_is_an_error() {
+    let robot = Robot::load(common::robot_dir()).expect("loads");
+    assert_eq!(
+        robot.config.estimation.attitude.source,
+        AttitudeSource::GyroAccelerometerFilter
+    );
+    let dir = tempfile::tempdir().expect("temporary folder");
+    let path = dir.path().join("attitude.toml");
+    std::fs::write(&path, "[estimation.attitude]\nsource = \"ImuAttitude\"\n").expect("writes");
+    let e = apply_overrides(&robot, &path)
+        .expect_err("the IMU delivers gyro + accelerometer")
+        .to_string();
+    assert!(
+        e.contains("attitude.toml") && e.contains("estimation.attitude.source"),
+        "{e}"
+    );
+    // The matching source is accepted.
+    std::fs::write(
+        &path,
+        "[estimation.attitude]\nsource = \"GyroAccelerometerFilter\"\n",
+    )
+    .expect("writes");
+    apply_overrides(&robot, &path).expect("matches the IMU");
 }
 
 #[test]
