@@ -34,12 +34,28 @@ use crate::config_error::ConfigError;
 use crate::estimation::{EstimationInput, StateEstimator};
 use crate::faults::Faults;
 use crate::footstep::{FootstepController, FootstepInput, FootstepOutput};
+use crate::joints::Side;
 use crate::math;
 use crate::motion::ankle_feedback::TrunkTilt;
 use crate::motion::phase::StepRequest;
 use crate::motion::{MotionGenerator, MotionInput};
 use crate::telemetry::Telemetry;
-use crate::types::{Amplitude, Command, Exchange, JointTargets, Mode, Sensors, Zmp};
+use crate::types::{Amplitude, ComState, Command, Exchange, JointTargets, Mode, Sensors, Zmp};
+
+/// A CoM state and support foot from outside the controller, for
+/// [`Controller::tick_with_external_estimate`]: the same quantities state estimation
+/// reports, in the same conventions (paper, Section 5.2).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct ExternalEstimate {
+    /// The tracked point's state (m, m/s): the hip midpoint plus
+    /// `estimation.com_offset_x/y` (trunk frame), in the footstep frame of `support`
+    /// (origin the ground projection of its sole centre, x along its heading, y to the
+    /// left), describing the robot `footstep.latency` ago as a measured state does.
+    pub com: ComState,
+    /// The support foot the state belongs to.
+    pub support: Side,
+}
 
 /// The Capture Step controller: one [`tick`](Controller::tick) per control cycle.
 ///
@@ -86,6 +102,9 @@ pub struct Controller {
     executed_exchange: Option<Exchange>,
     /// A safe stop is under way ([`Controller::safe_stop`]) until the halt pose.
     safe_stopping: bool,
+    /// The support foot of the last tick's [`ExternalEstimate`] (`None` after a tick on
+    /// state estimation's own): an external exchange is a change of it.
+    external_support: Option<Side>,
     telemetry: Telemetry,
 }
 
@@ -109,6 +128,7 @@ impl Controller {
             time_us: 0,
             executed_exchange: None,
             safe_stopping: false,
+            external_support: None,
             telemetry: Telemetry::default(),
         })
     }
@@ -168,6 +188,29 @@ impl Controller {
 
     /// One control cycle: the whole Fig. 1 loop.
     pub fn tick(&mut self, sensors: &Sensors) -> JointTargets {
+        self.cycle(sensors, None)
+    }
+
+    /// One control cycle in which footstep control runs on a CoM state and support
+    /// foot from outside instead of state estimation's (an [`ExternalEstimate`]: a
+    /// motion-capture system, an estimator of the robot's own, or a simulator's ground
+    /// truth to measure what state estimation costs). Everything else is [`tick`]: state
+    /// estimation still runs for the attitude (ankle feedback, fall detection, the IMU
+    /// fallback) and its flags, and the external state passes footstep control's
+    /// plausibility checks like a measured one (non-finite: coast, `COM_REJECTED`).
+    /// Telemetry reports the external support foot, and an exchange whenever it differs
+    /// from the previous tick's external one.
+    ///
+    /// [`tick`]: Controller::tick
+    pub fn tick_with_external_estimate(
+        &mut self,
+        sensors: &Sensors,
+        external: &ExternalEstimate,
+    ) -> JointTargets {
+        self.cycle(sensors, Some(*external))
+    }
+
+    fn cycle(&mut self, sensors: &Sensors, external: Option<ExternalEstimate>) -> JointTargets {
         let limits = self.config.controller;
         let period = self.config.footstep.control_period;
         let mut faults = Faults::NONE;
@@ -230,12 +273,21 @@ impl Controller {
             .take()
             .filter(|_| limits.step_clock == StepClock::MotionPhase)
             .map(|e| e.aged(dt));
+        let (measured, measured_support, support_exchanged) = match external {
+            Some(e) => (
+                e.com,
+                e.support,
+                self.external_support.is_some_and(|last| last != e.support),
+            ),
+            None => (estimate.com, estimate.support, estimate.support_exchanged),
+        };
+        self.external_support = external.map(|e| e.support);
         let out: FootstepOutput = self.footstep.update(
             &self.config.footstep,
             &FootstepInput {
                 command: self.command,
-                measured: estimate.com,
-                measured_support: estimate.support,
+                measured,
+                measured_support,
                 dt,
                 executed_exchange,
                 closed_loop: self.closed_loop_requested && !open_loop_fallback,
@@ -314,8 +366,8 @@ impl Controller {
             mode: self.mode,
             faults,
             command: self.command,
-            support: estimate.support,
-            support_exchanged: estimate.support_exchanged,
+            support: measured_support,
+            support_exchanged,
             phase: motion.phase,
             gait_weight: motion.gait_weight,
             trunk_roll: estimate.trunk_roll,

@@ -62,7 +62,7 @@ pub use nalgebra;
 
 pub use config::{Config, ControllerConfig, StepClock};
 pub use config_error::{ConfigError, ConfigErrorReason};
-pub use controller::Controller;
+pub use controller::{Controller, ExternalEstimate};
 pub use faults::Faults;
 pub use joints::{JointArray, JointCalibration, JointId, Side};
 pub use telemetry::Telemetry;

@@ -814,3 +814,89 @@ fn the_ankle_feedback_acts_only_on_a_trusted_imu() {
     let (ta, tb) = step(&mut rig, &mut a, false);
     assert!(ankles.iter().any(|&j| ta[j] != tb[j]), "acts again");
 }
+
+/// Fed the very state a second, identical state estimator computes from the same
+/// sensors, `tick_with_external_estimate` gives the targets and footstep outputs of
+/// `tick` bit for bit: the external estimate replaces state estimation's CoM state and
+/// support foot and nothing else. Walking forward and sideways, through exchanges.
+#[test]
+fn an_external_estimate_equal_to_state_estimation_changes_nothing() {
+    use capture_step_core::ExternalEstimate;
+    use capture_step_core::estimation::{EstimationInput, StateEstimator};
+    let config = Config::default();
+    let mut own = Controller::new(&config).unwrap();
+    let mut fed = Controller::new(&config).unwrap();
+    let mut estimator = StateEstimator::new(&config.estimation).unwrap();
+    let mut robot = SyntheticRobot::new(DT, 11);
+    for c in [&mut own, &mut fed] {
+        c.set_walking(true);
+        c.set_command(Command::new(0.4, -0.3, 0.1));
+    }
+    let mut exchanges = 0;
+    for i in 0..600 {
+        let s = robot.sensors();
+        let e = estimator.update(
+            &config.estimation,
+            &EstimationInput {
+                joint_angles: &s.joint_angles,
+                imu: s.imu,
+                dt: s.dt,
+                joint_valid: &s.joint_valid,
+            },
+        );
+        let a = own.tick(&s);
+        let b = fed.tick_with_external_estimate(
+            &s,
+            &ExternalEstimate {
+                com: e.com,
+                support: e.support,
+            },
+        );
+        assert_eq!(a.0.map(f32::to_bits), b.0.map(f32::to_bits), "tick {i}");
+        let (ta, tb) = (own.telemetry(), fed.telemetry());
+        assert_eq!(ta.amplitude, tb.amplitude, "tick {i}");
+        assert_eq!(ta.step_time.to_bits(), tb.step_time.to_bits(), "tick {i}");
+        assert_eq!(ta.support, tb.support, "tick {i}");
+        assert_eq!(ta.support_exchanged, tb.support_exchanged, "tick {i}");
+        exchanges += usize::from(ta.support_exchanged);
+        robot.actuate(&a);
+    }
+    assert_eq!(own.mode(), Mode::Walking);
+    assert!(exchanges >= 10, "{exchanges} exchanges");
+}
+
+/// An external state that is not finite is treated like a measured one: footstep
+/// control coasts on its model and flags it, the targets stay finite and in their
+/// limits, and a good state afterwards clears the flag.
+#[test]
+fn a_non_finite_external_estimate_is_rejected_flagged_and_recovered_from() {
+    use capture_step_core::ExternalEstimate;
+    use capture_step_core::types::ComState;
+    let mut rig = walking_rig();
+    let bad = ExternalEstimate {
+        com: ComState {
+            x: f32::NAN,
+            vx: 0.0,
+            y: f32::INFINITY,
+            vy: 0.0,
+        },
+        support: rig.controller.telemetry().support,
+    };
+    for _ in 0..20 {
+        let s = rig.robot.sensors();
+        let t = rig.controller.tick_with_external_estimate(&s, &bad);
+        rig.check_limits(&t);
+        rig.robot.actuate(&t);
+        let tel = rig.controller.telemetry();
+        assert!(tel.faults.contains(Faults::COM_REJECTED));
+        assert!(tel.amplitude.x.is_finite() && tel.amplitude.y.is_finite());
+        assert!(tel.com_filtered.is_finite() && tel.com_measured.is_finite());
+    }
+    rig.tick();
+    assert!(
+        !rig.controller
+            .telemetry()
+            .faults
+            .contains(Faults::COM_REJECTED)
+    );
+}
