@@ -33,7 +33,7 @@ use capture_step_sim::schedule::{Schedule, SegmentResult, segment_results};
 use capture_step_sim::sim::{Scenario, run_schedule};
 use capture_step_sim::survey::{parse_commands, parse_seeds, survey, table, thread_pool};
 use capture_step_sim::tune::{
-    DEFAULT_PARAMETERS, PushScoring, TuneSettings, apply_overrides, best_config_toml,
+    DEFAULT_PARAMETERS, PushScoring, TuneSettings, apply_override_files, best_config_toml,
     parse_parameters, tune,
 };
 use capture_step_sim::{Robot, SimError};
@@ -533,10 +533,7 @@ fn load_robot(
     faults: &FaultArgs,
 ) -> Result<Robot, SimError> {
     let faults = faults.resolve()?;
-    let mut robot = Robot::load(dir)?;
-    for path in &overrides.files {
-        robot = apply_overrides(&robot, path)?;
-    }
+    let robot = apply_override_files(&Robot::load(dir)?, &overrides.files)?;
     robot.with_faults(&faults)
 }
 

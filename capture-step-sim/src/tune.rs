@@ -357,11 +357,37 @@ pub fn parse_parameters(config: &Config, entries: &[String]) -> Result<Vec<Param
     Ok(out)
 }
 
+/// `robot` with the partial controller configurations in `paths` applied in order
+/// ([`apply_overrides`] each), and the result checked against the robot's IMU, as when
+/// the robot is loaded: the attitude source must match `sensors.imu` in `joints.toml`
+/// (a mismatch would reject every IMU reading). Only the layered result counts, so one
+/// layer may set what a later one changes back. The error names the last file that set
+/// the source.
+pub fn apply_override_files(
+    robot: &Robot,
+    paths: &[std::path::PathBuf],
+) -> Result<Robot, SimError> {
+    let mut out = robot.clone();
+    let mut source_set_by = None;
+    for path in paths {
+        let before = out.config.estimation.attitude.source;
+        out = apply_overrides(&out, path)?;
+        if out.config.estimation.attitude.source != before {
+            source_set_by = Some(path);
+        }
+    }
+    if let Some(path) = source_set_by {
+        out.sensors
+            .check_against(&out.config)
+            .map_err(|(field, message)| SimError::field(path, field, message))?;
+    }
+    Ok(out)
+}
+
 /// `robot` with the partial controller configuration in `path` (a file `tune` wrote,
-/// or any `config.toml` fragment) applied on top of its own, then validated: by the core
-/// (`Controller::new`) and against the robot's IMU (the attitude source must match
-/// `sensors.imu` in `joints.toml`, as when the robot is loaded; a mismatch would reject
-/// every IMU reading). Errors name the file and the field.
+/// or any `config.toml` fragment) applied on top of its own, then validated by the core
+/// (`Controller::new`). Errors name the file and the field. Layers of files:
+/// [`apply_override_files`], which also checks the result against the robot's IMU.
 pub fn apply_overrides(robot: &Robot, path: &std::path::Path) -> Result<Robot, SimError> {
     let toml_error = |e: &dyn std::fmt::Display| SimError::Toml {
         path: path.to_path_buf(),
@@ -378,10 +404,6 @@ pub fn apply_overrides(robot: &Robot, path: &std::path::Path) -> Result<Robot, S
         .try_into()
         .map_err(|e: toml::de::Error| toml_error(&e))?;
     Controller::new(&config).map_err(|e| crate::robot::config_error(path, &e))?;
-    robot
-        .sensors
-        .check_against(&config)
-        .map_err(|(field, message)| SimError::field(path, field, message))?;
     let mut out = robot.clone();
     out.config = config;
     Ok(out)

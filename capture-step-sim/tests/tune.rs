@@ -10,9 +10,9 @@ use capture_step_sim::Robot;
 use capture_step_sim::push::{DIRECTIONS, push_run};
 use capture_step_sim::survey::thread_pool;
 use capture_step_sim::tune::{
-    BOUND_PENALTY, INVALID_SCORE, Parameter, PushScoring, TuneSettings, apply_overrides,
-    best_config_toml, candidate_values, get_parameter, parse_parameters, pushed_survivors, score,
-    tune, with_parameters,
+    BOUND_PENALTY, INVALID_SCORE, Parameter, PushScoring, TuneSettings, apply_override_files,
+    apply_overrides, best_config_toml, candidate_values, get_parameter, parse_parameters,
+    pushed_survivors, score, tune, with_parameters,
 };
 
 fn settings(robot: &Robot) -> TuneSettings {
@@ -97,34 +97,46 @@ fn bad_parameters_are_errors_naming_them() {
     );
 }
 
-/// An override that switches the attitude source away from what the robot's IMU
-/// delivers (here: fused attitude for a raw gyro + accelerometer) is refused like the
-/// same mismatch in the robot's own `config.toml`; before, it loaded and every IMU
-/// reading was rejected (`IMU_INVALID` on every tick, the ankle feedback silent).
+/// Override files that leave the attitude source other than what the robot's IMU
+/// delivers (here: fused attitude for a raw gyro + accelerometer) are refused like the
+/// same mismatch in the robot's own `config.toml`, naming the file that set it; before,
+/// they loaded and every IMU reading was rejected (`IMU_INVALID` on every tick, the
+/// ankle feedback silent). Only the layered result counts.
 #[test]
-fn an_override_that_does_not_match_the_robots_imu_is_an_error() {
+fn overrides_that_do_not_match_the_robots_imu_are_an_error() {
     let robot = Robot::load(common::robot_dir()).expect("loads");
     assert_eq!(
         robot.config.estimation.attitude.source,
         AttitudeSource::GyroAccelerometerFilter
     );
     let dir = tempfile::tempdir().expect("temporary folder");
-    let path = dir.path().join("attitude.toml");
-    std::fs::write(&path, "[estimation.attitude]\nsource = \"ImuAttitude\"\n").expect("writes");
-    let e = apply_overrides(&robot, &path)
-        .expect_err("the IMU delivers gyro + accelerometer")
-        .to_string();
-    assert!(
-        e.contains("attitude.toml") && e.contains("estimation.attitude.source"),
-        "{e}"
-    );
-    // The matching source is accepted.
+    let fused = dir.path().join("fused.toml");
+    std::fs::write(&fused, "[estimation.attitude]\nsource = \"ImuAttitude\"\n").expect("writes");
+    let raw = dir.path().join("raw.toml");
     std::fs::write(
-        &path,
+        &raw,
         "[estimation.attitude]\nsource = \"GyroAccelerometerFilter\"\n",
     )
     .expect("writes");
-    apply_overrides(&robot, &path).expect("matches the IMU");
+    let other = dir.path().join("other.toml");
+    std::fs::write(&other, "[motion]\nswing_lift_height = 0.05\n").expect("writes");
+
+    let e = apply_override_files(&robot, &[fused.clone(), other.clone()])
+        .expect_err("the IMU delivers gyro + accelerometer")
+        .to_string();
+    assert!(
+        e.contains("fused.toml") && e.contains("estimation.attitude.source"),
+        "{e}"
+    );
+    // One layer may set what a later one sets back; the matching source is accepted.
+    let layered = apply_override_files(&robot, &[fused.clone(), raw.clone()]).expect("matches");
+    assert_eq!(
+        layered.config.estimation.attitude.source,
+        AttitudeSource::GyroAccelerometerFilter
+    );
+    apply_override_files(&robot, &[other, raw]).expect("matches the IMU");
+    // A single layer on its own is only the core's business.
+    apply_overrides(&robot, &fused).expect("a valid core configuration");
 }
 
 #[test]
