@@ -1,7 +1,8 @@
 //! Fault injection (issue 11, item 3): scaled sensor noise, a latency override, an IMU
 //! mounting bias, one weak servo, a servo that stops answering, encoder glitches; and
-//! every servo's P gain scaled (a servo setting other than the model's, for studies of
-//! how stiff a gait needs the servos to be).
+//! two studies: every servo's P gain scaled (a servo setting other than the model's, for
+//! studies of how stiff a gait needs the servos to be), and footstep control on the
+//! ground-truth state (`truth_estimate`, what state estimation costs).
 //!
 //! A [`FaultConfig`] comes from a TOML file with a `[faults]` table (`--faults FILE`,
 //! next to `--overrides`) and/or from per-field CLI flags, which override the file. It
@@ -17,7 +18,9 @@
 //! - `imu_bias_*_deg`, `servo_dropout`, `encoder_glitch`: in the one function that
 //!   builds the controller's `Sensors`, `SensorModel::build_sensors`;
 //! - `servo_dropout` also in the run loop: the dropped joint's servo receives no new
-//!   goal, and the HAL's safe-stop policy (`safe_stop_after`) is mirrored there.
+//!   goal, and the HAL's safe-stop policy (`safe_stop_after`) is mirrored there;
+//! - `truth_estimate` in the run loop, which hands the observed true state to the
+//!   controller with the sensors.
 //!
 //! A default `FaultConfig` changes nothing: a run is bit-identical to one without it
 //! (tested), and the glitches draw from their own random stream, never from the sensor
@@ -105,6 +108,13 @@ pub struct FaultConfig {
     /// walking (`Controller::safe_stop`), latched for the rest of the run (0: never).
     /// Default 5, the HAL's.
     pub safe_stop_after: u32,
+    /// A study, not a fault: footstep control runs on the ground truth instead of state
+    /// estimation's CoM state and support foot (`Controller::tick_with_external_estimate`),
+    /// as old as the sensors (the observation delay), so that a run measures what state
+    /// estimation costs. The true state is the tracked point (hip midpoint +
+    /// `estimation.com_offset_x/y`, trunk frame) in the footstep frame of the truly lower
+    /// foot (ankle heights, 5 mm hysteresis). Default false.
+    pub truth_estimate: bool,
 }
 
 impl Default for FaultConfig {
@@ -119,6 +129,7 @@ impl Default for FaultConfig {
             servo_dropout: None,
             encoder_glitch: None,
             safe_stop_after: HAL_SAFE_STOP_AFTER,
+            truth_estimate: false,
         }
     }
 }

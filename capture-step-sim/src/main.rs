@@ -417,6 +417,10 @@ struct FaultArgs {
     /// HAL's default, 5).
     #[arg(long)]
     safe_stop_after: Option<u32>,
+    /// A study: footstep control runs on the ground-truth CoM state and support foot,
+    /// as old as the sensors, instead of state estimation's (what estimation costs).
+    #[arg(long)]
+    truth_estimate: bool,
 }
 
 impl FaultArgs {
@@ -461,6 +465,9 @@ impl FaultArgs {
         }
         if let Some(v) = self.safe_stop_after {
             f.safe_stop_after = v;
+        }
+        if self.truth_estimate {
+            f.truth_estimate = true;
         }
         f.validate()
             .map_err(|(field, message)| SimError::fault(format!("faults.{field}"), message))?;

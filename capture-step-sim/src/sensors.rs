@@ -141,6 +141,24 @@ pub struct Snapshot {
     pub roll: f64,
     /// True trunk pitch, rad.
     pub pitch: f64,
+    /// The ground truth footstep control would be given with `truth_estimate`
+    /// (`crate::faults::FaultConfig::truth_estimate`), as old as the readings.
+    pub truth: TruthSnapshot,
+}
+
+/// The true state behind one [`Snapshot`] (world frame, m, m/s, rad).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TruthSnapshot {
+    /// The point state estimation tracks (hip midpoint + `estimation.com_offset_x/y`,
+    /// trunk frame) and its velocity.
+    pub tracked_point: [f64; 3],
+    /// Its velocity.
+    pub tracked_velocity: [f64; 3],
+    /// Each foot's sole centre (`estimation.foot_height` below the ankle along the
+    /// foot's z) and heading (yaw of its x axis), left then right.
+    pub soles: [([f64; 3], f64); 2],
+    /// Each foot's ankle height, left then right.
+    pub ankle_z: [f64; 2],
 }
 
 /// The ChaCha8 stream (of the run's seed) the encoder glitches draw from; the sensor

@@ -16,12 +16,12 @@ use crate::log::LogRow;
 pub use crate::log::TruthState;
 use crate::robot::{Robot, config_error};
 use crate::schedule::{Request, Schedule};
-use crate::sensors::{SensorModel, Snapshot};
+use crate::sensors::{SensorModel, Snapshot, TruthSnapshot};
 use capture_step_core::estimation::attitude::STANDARD_GRAVITY;
 use capture_step_core::estimation::support::SupportDetector;
 use capture_step_core::joints::{JOINT_COUNT, LEG_JOINTS};
-use capture_step_core::types::ImuReading;
-use capture_step_core::{Command, Controller, JointArray, Sensors, Side};
+use capture_step_core::types::{ComState, ImuReading};
+use capture_step_core::{Command, Controller, ExternalEstimate, JointArray, Sensors, Side};
 use mujoco_rs::prelude::*;
 use serde::Serialize;
 use std::collections::VecDeque;
@@ -246,6 +246,8 @@ pub(crate) struct Run<'r> {
     sensors: SensorModel,
     stale_leg_ticks: u32,
     safe_stop_at: Option<f64>,
+    /// The true support foot behind `truth_estimate` (as old as the sensors).
+    truth_support: SupportDetector,
     data: MjData<Arc<MjModel>>,
     history: VecDeque<Snapshot>,
     /// Due step, targets, and which servos received them (a silent servo does not).
@@ -331,6 +333,7 @@ impl<'r> Run<'r> {
             sensors,
             stale_leg_ticks: 0,
             safe_stop_at: None,
+            truth_support: SupportDetector::new(Side::Right),
             data,
             history: VecDeque::with_capacity(observation_steps as usize + 2),
             pending: VecDeque::new(),
@@ -465,7 +468,13 @@ impl<'r> Run<'r> {
             self.safe_stop_at = Some(time);
             self.controller.safe_stop();
         }
-        let targets = self.controller.tick(&input);
+        let targets = if robot.faults.truth_estimate {
+            let external = truth_estimate(&observed.truth, &mut self.truth_support);
+            self.controller
+                .tick_with_external_estimate(&input, &external)
+        } else {
+            self.controller.tick(&input)
+        };
         let received = if robot.faults.dropout_holds_goal() {
             input.joint_valid
         } else {
@@ -667,6 +676,75 @@ fn snapshot(robot: &Robot, data: &MjData<Arc<MjModel>>) -> Snapshot {
         accel: three(robot.accel_adr),
         roll,
         pitch,
+        truth: truth_snapshot(robot, data),
+    }
+}
+
+/// The true state behind a snapshot ([`TruthSnapshot`]). The tracked point's velocity is
+/// exact, from the trunk's free joint: its `qvel` holds the origin's linear velocity in
+/// world axes and the angular velocity in the trunk's own axes.
+fn truth_snapshot(robot: &Robot, data: &MjData<Arc<MjModel>>) -> TruthSnapshot {
+    let e = &robot.config.estimation;
+    let offset = [
+        f64::from(e.com_offset_x),
+        f64::from(e.com_offset_y),
+        -f64::from(e.hip_offset_below_trunk),
+    ];
+    let origin = body_pos(data, robot.trunk_body);
+    let m = data
+        .xmat()
+        .get(robot.trunk_body)
+        .copied()
+        .unwrap_or([1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]);
+    let rotate = |v: [f64; 3]| {
+        [
+            m[0] * v[0] + m[1] * v[1] + m[2] * v[2],
+            m[3] * v[0] + m[4] * v[1] + m[5] * v[2],
+            m[6] * v[0] + m[7] * v[1] + m[8] * v[2],
+        ]
+    };
+    let r = rotate(offset);
+    let qvel = data.qvel();
+    let q = |i: usize| qvel.get(robot.trunk_dof_adr + i).copied().unwrap_or(0.0);
+    let w = rotate([q(3), q(4), q(5)]);
+    let foot_height = f64::from(e.foot_height);
+    TruthSnapshot {
+        tracked_point: [origin[0] + r[0], origin[1] + r[1], origin[2] + r[2]],
+        tracked_velocity: [
+            q(0) + w[1] * r[2] - w[2] * r[1],
+            q(1) + w[2] * r[0] - w[0] * r[2],
+            q(2) + w[0] * r[1] - w[1] * r[0],
+        ],
+        soles: [
+            sole_pose(data, robot.left_foot_body, foot_height),
+            sole_pose(data, robot.right_foot_body, foot_height),
+        ],
+        ankle_z: [
+            body_pos(data, robot.left_foot_body)[2],
+            body_pos(data, robot.right_foot_body)[2],
+        ],
+    }
+}
+
+/// The controller's [`ExternalEstimate`] from an observed [`TruthSnapshot`]: the
+/// tracked point in the footstep frame of the lower foot (`support`, updated here with
+/// 5 mm of hysteresis on the ankle heights, as the ground truth's support).
+fn truth_estimate(truth: &TruthSnapshot, support: &mut SupportDetector) -> ExternalEstimate {
+    support.update(truth.ankle_z[0] as f32, truth.ankle_z[1] as f32, 0.005);
+    let side = support.support();
+    let (sole, yaw) = match side {
+        Side::Left => truth.soles[0],
+        Side::Right => truth.soles[1],
+    };
+    let c = in_heading_frame(truth.tracked_point, truth.tracked_velocity, sole, yaw);
+    ExternalEstimate {
+        com: ComState {
+            x: c[0] as f32,
+            vx: c[1] as f32,
+            y: c[2] as f32,
+            vy: c[3] as f32,
+        },
+        support: side,
     }
 }
 

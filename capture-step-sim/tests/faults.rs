@@ -930,3 +930,92 @@ fn the_cli_takes_fault_flags_and_names_a_bad_one() {
     assert_eq!(v["faults"]["imu_bias_roll_deg"], 0.0);
     assert_eq!(v["faults"]["weak_servo"]["joint"], "left_knee");
 }
+
+/// RMS (x, ẋ, y, ẏ) of footstep control's input (`com_measured`) against the tracked
+/// point's truth in the frame of the support foot footstep control used, from the logged
+/// ground truth: the trunk origin (the kid's tracked point: hip midpoint = trunk origin,
+/// no CoM offset), the ankle positions and the trunk yaw, the velocity a finite
+/// difference of the logged trunk positions. Walking ticks after `from` s, exchanges
+/// and their next tick skipped.
+fn tracked_point_error(log: &[LogRow], from: f64) -> [f64; 4] {
+    let mut sum = [0.0; 4];
+    let mut n = 0.0;
+    for pair in log.windows(2) {
+        let (prev, r) = (&pair[0], &pair[1]);
+        let t = &r.telemetry;
+        if r.time < from
+            || t.mode != Mode::Walking
+            || t.support_exchanged
+            || prev.telemetry.support_exchanged
+        {
+            continue;
+        }
+        let foot = match t.support {
+            capture_step_core::Side::Left => r.truth.foot_xy[0],
+            capture_step_core::Side::Right => r.truth.foot_xy[1],
+        };
+        let yaw = r.truth.trunk_rpy[2];
+        let (s, c) = (libm::sin(yaw), libm::cos(yaw));
+        let (dx, dy) = (r.truth.trunk[0] - foot[0], r.truth.trunk[1] - foot[1]);
+        let dt = r.time - prev.time;
+        let (vx, vy) = (
+            (r.truth.trunk[0] - prev.truth.trunk[0]) / dt,
+            (r.truth.trunk[1] - prev.truth.trunk[1]) / dt,
+        );
+        let truth = [
+            c * dx + s * dy,
+            c * vx + s * vy,
+            -s * dx + c * dy,
+            -s * vx + c * vy,
+        ];
+        let m = t.com_measured;
+        let got = [m.x, m.vx, m.y, m.vy].map(f64::from);
+        for k in 0..4 {
+            assert!(got[k].is_finite());
+            sum[k] += (got[k] - truth[k]).powi(2);
+        }
+        n += 1.0;
+    }
+    assert!(n > 300.0, "{n} ticks");
+    sum.map(|s| libm::sqrt(s / n))
+}
+
+/// `truth_estimate` hands footstep control the tracked point's true state in the frame
+/// of the truly lower foot: walking forward and sideways on the kid robot it lies within
+/// a few millimetres of the state derived from the logged ground truth (what is left is
+/// the sensors' 15 ms observation delay and the ankle-to-sole step), several times
+/// closer than state estimation's own, and the run is reproducible.
+#[test]
+fn the_truth_estimate_is_the_true_state_as_old_as_the_sensors() {
+    let robot = kid();
+    let scenario = Scenario::walk([0.3, 0.3, 0.0], 8.0);
+    let truth = with(
+        &robot,
+        FaultConfig {
+            truth_estimate: true,
+            ..FaultConfig::default()
+        },
+    );
+    let fed = run(&truth, &scenario, 2);
+    assert!(!fed.summary.fell);
+    let own = run(&robot, &scenario, 2);
+    let fed_error = tracked_point_error(&fed.log, 3.0);
+    let own_error = tracked_point_error(&own.log, 3.0);
+    eprintln!("truth estimate RMS (x, vx, y, vy): {fed_error:?}; state estimation: {own_error:?}");
+    assert!(
+        fed_error[0] < 0.003 && fed_error[2] < 0.006,
+        "{fed_error:?}"
+    );
+    assert!(fed_error[1] < 0.03 && fed_error[3] < 0.03, "{fed_error:?}");
+    assert!(
+        own_error[0] > 2.0 * fed_error[0]
+            && own_error[2] > 2.0 * fed_error[2]
+            && own_error[3] > 2.0 * fed_error[3],
+        "state estimation {own_error:?} against the truth {fed_error:?}"
+    );
+    let again = run(&truth, &scenario, 2);
+    assert_eq!(
+        fed.log.iter().map(row_values).collect::<Vec<_>>(),
+        again.log.iter().map(row_values).collect::<Vec<_>>()
+    );
+}
