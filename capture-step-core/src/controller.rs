@@ -31,7 +31,7 @@
 
 use crate::config::{Config, ControllerConfig, StepClock};
 use crate::config_error::ConfigError;
-use crate::estimation::{EstimationInput, StateEstimator};
+use crate::estimation::{EstimationConfig, EstimationInput, StateEstimator};
 use crate::faults::Faults;
 use crate::footstep::{FootstepController, FootstepInput, FootstepOutput};
 use crate::joints::Side;
@@ -221,9 +221,22 @@ impl Controller {
         let period = self.config.footstep.control_period;
         let mut faults = Faults::NONE;
 
-        // State estimation.
+        // State estimation; the attitude filter on its stepping gains while the gait
+        // steps (this tick's mode is last tick's until the transitions below).
+        let stepping_now = matches!(self.mode, Mode::Starting | Mode::Walking | Mode::Stopping);
+        let stepping_config;
+        let estimation_config =
+            if stepping_now && self.config.estimation.attitude.has_stepping_gains() {
+                stepping_config = EstimationConfig {
+                    attitude: self.config.estimation.attitude.while_stepping(),
+                    ..self.config.estimation
+                };
+                &stepping_config
+            } else {
+                &self.config.estimation
+            };
         let estimate = self.estimator.update(
-            &self.config.estimation,
+            estimation_config,
             &EstimationInput {
                 joint_angles: &sensors.joint_angles,
                 imu: sensors.imu,

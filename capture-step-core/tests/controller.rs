@@ -900,3 +900,105 @@ fn a_non_finite_external_estimate_is_rejected_flagged_and_recovered_from() {
             .contains(Faults::COM_REJECTED)
     );
 }
+
+/// `estimation.attitude.stepping_*_scale`: the Mahony filter corrects toward the
+/// accelerometer at `filter_proportional_gain` standing and at that times
+/// `stepping_proportional_gain_scale` while the gait steps. Checked against the first-order closed form of a complementary filter:
+/// after the accelerometer's tilt steps from level to 0.1 rad, n ticks at gain k take
+/// the estimate from r₀ to 0.1 + (r₀ − 0.1)·(1 − k·dt)ⁿ (small angles; no gyro rate,
+/// no integral term).
+#[test]
+fn the_attitude_filter_runs_on_its_stepping_gains_while_the_gait_steps() {
+    use capture_step_core::estimation::AttitudeSource;
+    let mut config = Config::default();
+    let a = &mut config.estimation.attitude;
+    a.source = AttitudeSource::GyroAccelerometerFilter;
+    a.filter_proportional_gain = 2.0;
+    a.filter_integral_gain = 0.0;
+    a.stepping_proportional_gain_scale = 0.1;
+    a.stepping_integral_gain_scale = 0.5;
+    let mut controller = Controller::new(&config).unwrap();
+    let mut robot = SyntheticRobot::new(DT, 11);
+    let g = 9.806_65_f32;
+    // Specific force of a trunk rolled by `roll` (the attitude module's convention),
+    // with a wobble far below the tolerance so the reading is never stale.
+    let mut tick = |controller: &mut Controller, roll: f32, i: usize| {
+        let mut s = robot.sensors();
+        let w = 1e-6 * (i % 3) as f32;
+        s.imu = ImuReading::Raw {
+            gyro: [w, -w, 0.0],
+            accel: [
+                0.0,
+                g * capture_step_core::math::sin(roll),
+                g * capture_step_core::math::cos(roll),
+            ],
+        };
+        let t = controller.tick(&s);
+        robot.actuate(&t);
+        controller.telemetry().trunk_roll
+    };
+    let expected =
+        |r0: f32, k: f32, n: i32| 0.1 + (r0 - 0.1) * (0..n).fold(1.0, |p, _| p * (1.0 - k * DT));
+
+    // Standing (Halt): level, then tilted for 50 ticks at k_P = 2.
+    let mut i = 0;
+    for _ in 0..100 {
+        tick(&mut controller, 0.0, i);
+        i += 1;
+    }
+    let r0 = controller.telemetry().trunk_roll;
+    assert!(r0.abs() < 1e-3, "level: {r0}");
+    let mut r = r0;
+    for _ in 0..50 {
+        r = tick(&mut controller, 0.1, i);
+        i += 1;
+    }
+    assert_eq!(controller.mode(), Mode::Halt);
+    let want = expected(r0, 2.0, 50);
+    assert!((r - want).abs() < 0.003, "standing: {r} against {want}");
+
+    // Walking: level until the estimate has settled, then tilted for 50 ticks at 0.2.
+    controller.set_walking(true);
+    controller.set_command(Command::new(0.0, 0.0, 0.0));
+    for _ in 0..600 {
+        tick(&mut controller, 0.0, i);
+        i += 1;
+    }
+    assert_eq!(controller.mode(), Mode::Walking);
+    let r0 = controller.telemetry().trunk_roll;
+    for _ in 0..50 {
+        r = tick(&mut controller, 0.1, i);
+        i += 1;
+    }
+    let want = expected(r0, 0.2, 50);
+    assert!(
+        (r - want).abs() < 0.003,
+        "walking: {r} against {want} (from {r0})"
+    );
+    // The standing gain would have gone much further.
+    assert!(r < expected(r0, 2.0, 50) - 0.03, "{r}");
+}
+
+#[test]
+fn stepping_attitude_gain_scales_are_bounded_and_named() {
+    for (set, name) in [
+        (
+            (|c: &mut Config| c.estimation.attitude.stepping_proportional_gain_scale = -0.1)
+                as fn(&mut Config),
+            "estimation.attitude.stepping_proportional_gain_scale",
+        ),
+        (
+            |c: &mut Config| c.estimation.attitude.stepping_proportional_gain_scale = f32::NAN,
+            "estimation.attitude.stepping_proportional_gain_scale",
+        ),
+        (
+            |c: &mut Config| c.estimation.attitude.stepping_integral_gain_scale = 1.5,
+            "estimation.attitude.stepping_integral_gain_scale",
+        ),
+    ] {
+        let mut config = Config::default();
+        set(&mut config);
+        let e = Controller::new(&config).expect_err("out of bounds");
+        assert!(e.to_string().contains(name), "{e}");
+    }
+}

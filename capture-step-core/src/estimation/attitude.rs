@@ -5,7 +5,14 @@
 //! - [`ImuReading::Attitude`]: the IMU reports roll and pitch itself (the paper's case);
 //! - [`ImuReading::Raw`]: gyro and accelerometer, fused here by a deterministic Mahony
 //!   filter (explicit complementary filter on the gravity direction, Mahony et al. 2008)
-//!   with proportional and integral (gyro-bias) gains.
+//!   with proportional and integral (gyro-bias) gains. The [`Controller`] runs it on
+//!   `filter_*` standing and on those gains scaled by `stepping_*_gain_scale` while the
+//!   gait steps ([`AttitudeConfig::while_stepping`]): walking, and under a push, the
+//!   accelerometer measures the CoM's acceleration besides gravity (a 4.6 m/s² lateral
+//!   reading during a simulated push is an apparent roll of 0.47 rad), and k_P sets how
+//!   far the estimate follows it.
+//!
+//! [`Controller`]: crate::Controller
 //!
 //! # Angle convention
 //! Z-Y-X Euler angles of the trunk in a gravity-aligned frame: trunk orientation

@@ -146,6 +146,15 @@ pub struct AttitudeConfig {
     /// A bit-identical reading on more than this many consecutive ticks is stale
     /// (0 disables the detector).
     pub stale_tick_limit: u32,
+    /// While the gait steps (the controller's modes `Starting`, `Walking`, `Stopping`)
+    /// the filter's k_P is `filter_proportional_gain` times this (dimensionless, [0, 1];
+    /// 1, the default, keeps one gain always). While stepping, the accelerometer
+    /// measures the gait's and a push's CoM accelerations besides gravity, and a gentler
+    /// correction follows them less; standing, the full gains settle the attitude and
+    /// the gyro bias.
+    pub stepping_proportional_gain_scale: f32,
+    /// The same for k_I (`filter_integral_gain`; dimensionless, [0, 1], default 1).
+    pub stepping_integral_gain_scale: f32,
 }
 
 impl Default for AttitudeConfig {
@@ -159,6 +168,8 @@ impl Default for AttitudeConfig {
             accel_norm_min_g: 0.3,
             accel_norm_max_g: 3.0,
             stale_tick_limit: 100,
+            stepping_proportional_gain_scale: 1.0,
+            stepping_integral_gain_scale: 1.0,
         }
     }
 }
@@ -217,6 +228,34 @@ impl AttitudeConfig {
                 "must lie within [0, 60000] ticks",
             ));
         }
+        check::range(
+            "estimation.attitude.stepping_proportional_gain_scale",
+            self.stepping_proportional_gain_scale,
+            0.0,
+            1.0,
+        )?;
+        check::range(
+            "estimation.attitude.stepping_integral_gain_scale",
+            self.stepping_integral_gain_scale,
+            0.0,
+            1.0,
+        )?;
         Ok(())
+    }
+
+    /// Whether the filter's gains change while the gait steps (a scale below 1).
+    pub fn has_stepping_gains(&self) -> bool {
+        self.stepping_proportional_gain_scale != 1.0 || self.stepping_integral_gain_scale != 1.0
+    }
+
+    /// This configuration with the gains scaled for stepping: what the filter runs on
+    /// while the gait steps.
+    pub fn while_stepping(&self) -> AttitudeConfig {
+        AttitudeConfig {
+            filter_proportional_gain: self.filter_proportional_gain
+                * self.stepping_proportional_gain_scale,
+            filter_integral_gain: self.filter_integral_gain * self.stepping_integral_gain_scale,
+            ..*self
+        }
     }
 }
