@@ -141,8 +141,9 @@ pub struct Snapshot {
     pub roll: f64,
     /// True trunk pitch, rad.
     pub pitch: f64,
-    /// The ground truth footstep control would be given with `truth_estimate`
-    /// (`crate::faults::FaultConfig::truth_estimate`), as old as the readings.
+    /// The ground truth footstep control is given with `truth_estimate`
+    /// (`crate::faults::FaultConfig::truth_estimate`), as old as the readings; zero
+    /// (not sampled) without it.
     pub truth: TruthSnapshot,
 }
 

@@ -676,7 +676,12 @@ fn snapshot(robot: &Robot, data: &MjData<Arc<MjModel>>) -> Snapshot {
         accel: three(robot.accel_adr),
         roll,
         pitch,
-        truth: truth_snapshot(robot, data),
+        // Only a run that hands the truth to the controller needs it.
+        truth: if robot.faults.truth_estimate {
+            truth_snapshot(robot, data)
+        } else {
+            TruthSnapshot::default()
+        },
     }
 }
 
