@@ -7,15 +7,17 @@
 #   plots/          top_view.svg, time_traces.svg, com_lateral.svg (Fig. 5-style)
 #   mixed.mp4       a video of it (only with ffmpeg on PATH; SIM_VIDEO=0 skips it)
 #   survey-closed.json, survey-open.json, summary.md   every run and the summary tables
-#   fit/            (via scripts/fit-robot.sh, into out/fit/<robot>/) the open-loop logs
-#                   and the fitted pendulum the closed-loop runs walk on
+#   (via scripts/fit-robot.sh, into out/fit/<robot>[-<gait layer>...]/ next to out/sim/)
+#                   the open-loop logs and the fitted pendulum the closed-loop runs walk on
 # Prints where, and as its last line a one-line JSON summary.
 # The paper's calibration step comes first (issue 9): the robot's open-loop gait is
 # logged and the pendulum fitted (scripts/fit-robot.sh, no surveys), and every
 # closed-loop run walks on the fitted values with footstep control's own parameters
-# tuned on them (capture-step-sim/tuned/<robot>-<variant>-footstep.toml, which sets
-# none of the fitted keys) — for the two robots that ship such a layer; any other robot
-# walks on its own config.toml. The open loop does not use the pendulum.
+# tuned on them (a capture-step-sim/tuned/<robot>-*-footstep.toml, which sets none of
+# the fitted keys) — for the two robots that ship such a layer; any other robot walks on
+# its own config.toml. The open loop walks the same gait (the robot's config.toml and,
+# for the NimbRo-class robot, the CPG layers its fit was logged on); it does not use the
+# pendulum.
 # Environment: ROBOT (folder), SEED (of the mixed sequence, default 3), SEEDS (of the
 # survey, default 1..4), SURVEY_DURATION (s, default 60), SIM_VIDEO (1/0), FITTED (1, or
 # 0: the closed loop on the robot's own, hand-set config).
@@ -45,26 +47,53 @@ sim() { cargo run --release -q -p capture-step-sim "${features[@]}" -- "$@"; }
 
 start=$(date +%s)
 NAME="$(basename "$ROBOT")"
+# Per robot that ships a fitted stack: the gait layers its open loop walks on (the fit
+# logs that gait, and the open-loop survey below walks it too), the fitted variant of
+# scripts/fit-robot.sh the closed loop walks on, and footstep control's layer on top.
+GAIT_LAYERS=()
 case "$NAME" in
-  nimbro-op2-class) VARIANT=gait ;;
-  kid-size) VARIANT=one-c ;;
+  nimbro-op2-class)
+    # The omnidirectional stack (capture-step-sim/README.md, "An omnidirectional stack
+    # without the forward falls"): the lift CPG with the damped ankle feedback, its fit
+    # with the kinematic divisors of Eqs. (32)-(33), the deadbeat step and the sagittal
+    # ZMP bounds +-0.045 m (omni-footstep), and the measured landing weighted 0.25.
+    GAIT_LAYERS=(capture-step-sim/tuned/nimbro-op2-class-open-loop-lift.toml
+      capture-step-sim/tuned/nimbro-op2-class-ankle-damped.toml)
+    VARIANT=gait-kinematic
+    FOOTSTEP=(capture-step-sim/tuned/nimbro-op2-class-omni-footstep.toml
+      capture-step-sim/tuned/nimbro-op2-class-measured-landing.toml) ;;
+  kid-size)
+    VARIANT=one-c
+    FOOTSTEP=(capture-step-sim/tuned/kid-size-one-c-footstep.toml) ;;
   *) VARIANT= ;;
 esac
-closed=()
-PARAMETERS="the robot's own config.toml (hand-set)"
+gait=()
+FIT_NAME="$NAME"
+for file in "${GAIT_LAYERS[@]}"; do
+  gait+=(--overrides "$file")
+  FIT_NAME="$FIT_NAME-$(basename "$file" .toml)"
+done
+GAIT="the robot's own config.toml"
+[ ${#GAIT_LAYERS[@]} -gt 0 ] && GAIT="$GAIT + ${GAIT_LAYERS[*]}"
+closed=("${gait[@]}")
+PARAMETERS="the robot's own config.toml (hand-set)${GAIT_LAYERS:+ + ${GAIT_LAYERS[*]}}"
 if [ "${FITTED:-1}" = 1 ] && [ -n "$VARIANT" ]; then
-  echo "== the paper's calibration step: open-loop logs and the fit (out/fit/$NAME/)" >&2
+  echo "== the paper's calibration step: open-loop logs and the fit (out/fit/$FIT_NAME/)" >&2
   # Its output (including the variants that do not validate on this robot) goes to
   # out/fit/<robot>/fit.log; shown only if the script fails.
-  mkdir -p "out/fit/$NAME"
-  if ! ROBOT="$ROBOT" SURVEYS=0 SIM=target/release/capture-step-sim bash scripts/fit-robot.sh \
-    > "out/fit/$NAME/fit.log" 2>&1; then
-    cat "out/fit/$NAME/fit.log" >&2
+  mkdir -p "out/fit/$FIT_NAME"
+  if ! ROBOT="$ROBOT" OVERRIDES="${GAIT_LAYERS[*]}" SURVEYS=0 SIM=target/release/capture-step-sim \
+    bash scripts/fit-robot.sh > "out/fit/$FIT_NAME/fit.log" 2>&1; then
+    cat "out/fit/$FIT_NAME/fit.log" >&2
     exit 1
   fi
-  closed=(--overrides "out/fit/$NAME/$VARIANT.toml" \
-    --overrides "capture-step-sim/tuned/$NAME-$VARIANT-footstep.toml")
-  PARAMETERS="fitted: out/fit/$NAME/$VARIANT.toml + capture-step-sim/tuned/$NAME-$VARIANT-footstep.toml"
+  # The fitted file holds the whole configuration, the gait layers included.
+  closed=(--overrides "out/fit/$FIT_NAME/$VARIANT.toml")
+  PARAMETERS="fitted: out/fit/$FIT_NAME/$VARIANT.toml"
+  for file in "${FOOTSTEP[@]}"; do
+    closed+=(--overrides "$file")
+    PARAMETERS="$PARAMETERS + $file"
+  done
 fi
 echo "== closed loop on $PARAMETERS" >&2
 echo "== mixed sequence: $SCHEDULE (seed $SEED, $DURATION s)" >&2
@@ -75,7 +104,7 @@ echo "== survey: seeds $SEEDS x $COMMANDS, $SURVEY_DURATION s, closed loop" >&2
 sim survey --robot "$ROBOT" "${closed[@]}" --commands "$COMMANDS" --seeds "$SEEDS" \
   --duration "$SURVEY_DURATION" --json "$OUT/survey-closed.json" > "$OUT/summary-closed.md"
 echo "== survey: the same, open loop" >&2
-sim survey --robot "$ROBOT" --commands "$COMMANDS" --seeds "$SEEDS" \
+sim survey --robot "$ROBOT" "${gait[@]}" --commands "$COMMANDS" --seeds "$SEEDS" \
   --duration "$SURVEY_DURATION" --open-loop --json "$OUT/survey-open.json" > "$OUT/summary-open.md"
 {
   echo "# Sim demo ($(date -u +%Y-%m-%dT%H:%MZ))"
@@ -83,6 +112,7 @@ sim survey --robot "$ROBOT" --commands "$COMMANDS" --seeds "$SEEDS" \
   echo "Mixed sequence \`$SCHEDULE\`, seed $SEED: \`$OUT/mixed.json\`, plots in \`$OUT/plots/\`."
   echo
   echo "Closed loop (the mixed sequence and the first table) on $PARAMETERS."
+  echo "Open loop (the second table) on the same gait: $GAIT."
   echo
   echo "## Closed loop"
   echo

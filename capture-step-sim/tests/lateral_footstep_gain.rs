@@ -156,11 +156,17 @@ fn both_kinematic_divisors_and_the_deadbeat_step_walk_every_direction() {
 /// 0.15 s (`tuned/nimbro-op2-class-ankle-damped.toml`) recorded and fitted together, the
 /// fit's kinematic divisors (`capture_step_fit::set_kinematic_footstep_gains`, what
 /// `fit --kinematic-footstep-gains` writes), then the deadbeat step with the sagittal ZMP
-/// bounds at ±0.045 m (`tuned/nimbro-op2-class-omni-footstep.toml`). Measured over 60 s at
-/// issue 8's seven commands: seeds 3–50 336 of 336, seeds 51–100 349 of 350; these 20 s
-/// walks on seeds 3–10: in place 0.005, 0.5 forward 0.040, 0.5 backward −0.0015 to
-/// −0.014 (each seed backward), sideways +0.039 / −0.023 m/s, turning +0.078 rad/s.
-/// With the ZMP bounds at ±0.03 the backward command walks forward (+0.003 m/s, 60 s).
+/// bounds at ±0.045 m (`tuned/nimbro-op2-class-omni-footstep.toml`) and the measured
+/// landing weighted 0.25 (`tuned/nimbro-op2-class-measured-landing.toml`). Measured over 60 s at issue 8's seven
+/// commands: seeds 3–100 686 of 686, every run the commanded way (without the weight:
+/// seeds 3–50 336 of 336, seeds 51–100 349 of 350); without the weight these 20 s walks
+/// on seeds 3–10 went: in place 0.005, 0.5 forward 0.040, 0.5 backward −0.0015 to −0.014
+/// (each seed backward), sideways +0.039 / −0.023 m/s, turning +0.078 rad/s. With the ZMP
+/// bounds at ±0.03 the backward command walks forward (+0.003 m/s, 60 s).
+///
+/// Last, the walk the weight keeps: seed 55 at 0.5 left falls at 5.75 s on the layer
+/// without the weight (the filter's model, moved by the full commanded step at each
+/// exchange, drifts behind the CoM, and the robot falls forward), and walks on with it.
 #[test]
 fn the_damped_ankle_stack_walks_every_direction_the_commanded_way() {
     let shipped = Robot::load(common::robot_dir()).expect("loads");
@@ -177,11 +183,13 @@ fn the_damped_ankle_stack_walks_every_direction_the_commanded_way() {
     let (mut fitted, _) = common::gait_fit(&robot);
     let notes = capture_step_fit::set_kinematic_footstep_gains(&mut fitted.config);
     assert_eq!(notes.len(), 2);
-    let omni = capture_step_sim::tune::apply_overrides(
-        &fitted,
-        &tuned.join("nimbro-op2-class-omni-footstep.toml"),
-    )
-    .expect("layers");
+    let mut omni = fitted.clone();
+    for layer in [
+        "nimbro-op2-class-omni-footstep.toml",
+        "nimbro-op2-class-measured-landing.toml",
+    ] {
+        omni = capture_step_sim::tune::apply_overrides(&omni, &tuned.join(layer)).expect("layers");
+    }
     // The layer keeps the fit and the divisors.
     let (f, g) = (&omni.config.footstep, &fitted.config.footstep);
     assert_eq!(f.pendulum_constant, g.pendulum_constant);
@@ -190,6 +198,7 @@ fn the_damped_ankle_stack_walks_every_direction_the_commanded_way() {
     assert_eq!(f.lateral_footstep_gain, g.lateral_footstep_gain);
     assert_eq!(f.sagittal_footstep_gain, g.sagittal_footstep_gain);
     assert_eq!(f.zmp_bounds.x_max, 0.045);
+    assert_eq!(f.measured_landing_weight, 0.25);
     // (command, seed, which velocity: 0 vx, 1 vy, 2 vyaw, open interval it lies in)
     for (command, seed, check) in [
         ([0.0, 0.0, 0.0], 3, (0usize, -0.015, 0.015)),
@@ -208,4 +217,25 @@ fn the_damped_ankle_stack_walks_every_direction_the_commanded_way() {
         eprintln!("{what}: vx {:.4}, vy {:.4}, vyaw {:.4}", a.vx, a.vy, a.vyaw);
         assert!(v.is_finite() && v > check.1 && v < check.2, "{what}: {v}");
     }
+    let walk_8s = |robot: &Robot| {
+        run_robot(robot, &Scenario::walk([0.0, 0.5, 0.0], 8.0), 55, |_, _| {
+            Ok(())
+        })
+        .expect("runs")
+    };
+    let mut unweighted = omni.clone();
+    unweighted.config.footstep.measured_landing_weight = 0.0;
+    unweighted.config.validate().expect("valid");
+    let fell = walk_8s(&unweighted).summary;
+    assert!(
+        fell.fell,
+        "seed 55 at 0.5 left without the weight: {fell:?}"
+    );
+    let kept = walk_8s(&omni);
+    assert!(
+        !kept.summary.fell,
+        "seed 55 at 0.5 left: {:?}",
+        kept.summary
+    );
+    assert_finite(&kept, "seed 55 at 0.5 left");
 }
