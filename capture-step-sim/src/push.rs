@@ -15,8 +15,11 @@
 //! - Fall: the simulator's own fall detection (trunk origin below half its start height
 //!   or trunk tilt > 45°) within `observe` s (5 by default) of the push's start.
 //! - Recovery ("returned to the commanded walk"): the first time `t` after the pulse's
-//!   end such that for every tick in [t, t + 1 s] the true trunk tilt is below
-//!   [`RECOVERY_TILT`] rad, and the mean over those ticks of footstep control's
+//!   end such that for every tick in [t, t + 1 s] the true trunk attitude is within
+//!   [`RECOVERY_TILT`] rad of the walk's own before the push ([`attitude_deviation`]:
+//!   roll and pitch against their means over the [`RECOVERY_HOLD`] s before the push's
+//!   start; a gait may lean, the NimbRo-class omnidirectional stack walks at 0.11–0.16
+//!   rad of pitch unpushed), and the mean over those ticks of footstep control's
 //!   amplitude A minus the (acceleration-limited) command V̌ is within
 //!   [`RECOVERY_AMPLITUDE`] in each component (a mean, because closed loop A alternates
 //!   by ±0.5–1 from step to step even unpushed). In open loop A = V̌, so there only the
@@ -35,7 +38,8 @@ use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
 use serde::Serialize;
 
-/// Trunk tilt below which a tick counts towards recovery, rad.
+/// How far (rad) the trunk's roll and pitch may be from the walk's own before the
+/// push for a tick to count towards recovery ([`attitude_deviation`]).
 pub const RECOVERY_TILT: f64 = 0.1;
 /// Largest |A − V̌| (each of x, y, yaw) at which a tick counts towards recovery.
 pub const RECOVERY_AMPLITUDE: f32 = 0.3;
@@ -68,10 +72,37 @@ pub struct PushOutcome {
     pub recovered_after_s: Option<f64>,
 }
 
+/// The walk's own attitude before the push: the mean true trunk roll and pitch (rad)
+/// over the ticks in the [`RECOVERY_HOLD`] s before the push's start (0, 0 if there
+/// are none).
+pub fn attitude_before(log: &[LogRow], applied: &AppliedPush) -> [f64; 2] {
+    let before: Vec<&LogRow> = log
+        .iter()
+        .filter(|r| r.time < applied.time_s && r.time >= applied.time_s - RECOVERY_HOLD - 1e-9)
+        .collect();
+    if before.is_empty() {
+        return [0.0, 0.0];
+    }
+    let n = before.len() as f64;
+    let mean = |i: usize| before.iter().map(|r| r.truth.trunk_rpy[i]).sum::<f64>() / n;
+    [mean(0), mean(1)]
+}
+
+/// How far the trunk's true roll and pitch are from `reference` (rad): the length of
+/// the (roll, pitch) difference.
+pub fn attitude_deviation(row: &LogRow, reference: [f64; 2]) -> f64 {
+    libm::hypot(
+        row.truth.trunk_rpy[0] - reference[0],
+        row.truth.trunk_rpy[1] - reference[1],
+    )
+}
+
 /// The first time after the pulse from which the walk is back for [`RECOVERY_HOLD`] s
-/// (every tick's true tilt below [`RECOVERY_TILT`], and the window's mean of A − V̌
-/// within [`RECOVERY_AMPLITUDE`] in each component), as seconds after the push's start.
+/// (every tick's attitude within [`RECOVERY_TILT`] of the walk's own before the push,
+/// [`attitude_before`], and the window's mean of A − V̌ within [`RECOVERY_AMPLITUDE`]
+/// in each component), as seconds after the push's start.
 pub fn recovery_time(log: &[LogRow], applied: &AppliedPush) -> Option<f64> {
+    let reference = attitude_before(log, applied);
     let rows: Vec<&LogRow> = log
         .iter()
         .filter(|r| r.time >= applied.end_s - 1e-9)
@@ -85,7 +116,11 @@ pub fn recovery_time(log: &[LogRow], applied: &AppliedPush) -> Option<f64> {
         if last.time - first.time < RECOVERY_HOLD - 1e-9 {
             break;
         }
-        if window.iter().any(|r| r.truth.tilt >= RECOVERY_TILT) {
+        let off_the_walk = |r: &&&LogRow| {
+            let deviation = attitude_deviation(r, reference);
+            !deviation.is_finite() || deviation >= RECOVERY_TILT
+        };
+        if window.iter().any(off_the_walk) {
             continue;
         }
         let n = window.len() as f32;
@@ -852,4 +887,90 @@ pub fn sweep_summary(robot: &str, s: &Sweep, provenance: &Provenance) -> serde_j
         }),
     );
     serde_json::Value::Object(map)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{AppliedPush, CoM, recovery_time};
+    use crate::log::{LogRow, TruthState};
+    use capture_step_core::{ImuReading, JointArray, Sensors, Telemetry};
+
+    const PUSH: f64 = 5.0;
+
+    /// 8 s of ticks every 10 ms, the command and A both 0, the trunk at `roll` and at a
+    /// pitch of `lean` rad, except that from the pulse's end (5.1 s) the pitch starts
+    /// `lean` + 0.22 and returns linearly to `lean` at 6.0 s.
+    fn log(lean: f64, roll: f64) -> Vec<LogRow> {
+        (0..800)
+            .map(|k| {
+                let t = k as f64 * 0.01;
+                let pitch = if (5.1..6.0).contains(&t) {
+                    lean + 0.22 - 0.22 * (t - 5.1) / 0.9
+                } else {
+                    lean
+                };
+                let truth = TruthState {
+                    trunk_rpy: [roll, pitch, 0.0],
+                    tilt: libm::hypot(roll, pitch),
+                    ..TruthState::default()
+                };
+                LogRow::new(
+                    t,
+                    &Telemetry::default(),
+                    &Sensors {
+                        joint_angles: JointArray::splat(0.0),
+                        imu: ImuReading::Missing,
+                        dt: 0.01,
+                        joint_valid: JointArray::splat(true),
+                    },
+                    &JointArray::splat(0.0),
+                    &truth,
+                )
+            })
+            .collect()
+    }
+
+    fn applied() -> AppliedPush {
+        AppliedPush {
+            time_s: PUSH,
+            end_s: PUSH + 0.1,
+            force_n: [20.0, 0.0, 0.0],
+            phase: 0.0,
+            support: 1.0,
+            support_truth: 1.0,
+            com_telemetry: CoM::default(),
+            com_truth: CoM::default(),
+        }
+    }
+
+    /// The pitch is back within 0.1 rad of the lean once lean + 0.22 − 0.22·(t − 5.1)/0.9
+    /// < lean + 0.1, i.e. t > 5.1 + 0.9·0.12/0.22 = 5.591 s: the first tick is 5.60 s,
+    /// 0.60 s after the push, whatever the walk's own lean and roll.
+    #[test]
+    fn recovery_is_measured_against_the_walks_own_lean() {
+        for (lean, roll) in [(0.0, 0.0), (0.13, 0.0), (0.13, -0.06), (-0.2, 0.04)] {
+            let t = recovery_time(&log(lean, roll), &applied());
+            assert!(
+                t.is_some_and(|t| (t - 0.60).abs() < 1e-9),
+                "lean {lean}, roll {roll}: {t:?}"
+            );
+        }
+        // The window must fit: the last tick is 7.99 s, so a recovery has to start by
+        // 6.99 s; a pitch held 0.22 rad off to the end never recovers.
+        let mut held = log(0.13, 0.0);
+        for row in held.iter_mut().filter(|r| r.time >= 5.1) {
+            row.truth.trunk_rpy[1] = 0.35;
+        }
+        assert_eq!(recovery_time(&held, &applied()), None);
+    }
+
+    /// A non-finite attitude never counts towards recovery (it is not within the bound).
+    #[test]
+    fn a_nan_attitude_does_not_count_as_recovered() {
+        let mut rows = log(0.13, 0.0);
+        for row in rows.iter_mut().filter(|r| r.time >= 5.1) {
+            row.truth.trunk_rpy[0] = f64::NAN;
+        }
+        assert_eq!(recovery_time(&rows, &applied()), None);
+    }
 }
