@@ -35,11 +35,11 @@ for mode in capture-steps open-loop; do
   [ "$mode" = open-loop ] && flag=(--open-loop)
   target/release/capture-step-sim push --robot "$ROBOT" --direction "$DIRECTION" \
     --impulse "$IMPULSE" --phase "$PHASE" --seed "$SEED" "${flag[@]}" \
-    --video "$OUT/$mode.mp4" --json "$OUT/$mode.json" --plot "$OUT/$mode-plots" >/dev/null &
+    --video "$OUT/$mode.mp4" --video-from 4.5 --json "$OUT/$mode.json" --plot "$OUT/$mode-plots" >/dev/null &
 done
 wait
 outcome() {
-  python3 -c "import json,sys; d=json.load(open(sys.argv[1])); print('fell at %.2f s' % d['fell_at_s'] if d['fell'] else 'recovered after %.2f s' % d['recovered_after_s'])" "$1"
+  python3 -c "import json,sys; d=json.load(open(sys.argv[1])); r=d['recovered_after_s']; print('fell at %.2f s' % d['fell_at_s'] if d['fell'] else ('recovered after %.2f s' % r if r is not None else 'survived'))" "$1"
 }
 left="capture steps, $(outcome "$OUT/capture-steps.json")"
 right="open loop, $(outcome "$OUT/open-loop.json")"

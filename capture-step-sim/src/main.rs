@@ -188,6 +188,10 @@ enum Cmd {
         /// feature and ffmpeg.
         #[arg(long)]
         video: Option<PathBuf>,
+        /// The video's first frame at this simulated time, s (with --phase, e.g. a
+        /// little before --after; the run before it is simulated but not rendered).
+        #[arg(long, default_value_t = 0.0, requires = "video")]
+        video_from: f64,
         #[command(flatten)]
         overrides: Overrides,
         #[command(flatten)]
@@ -759,11 +763,17 @@ fn run(cli: Cli) -> Result<(), SimError> {
             csv,
             plot,
             video,
+            video_from,
             overrides,
             faults,
         } => {
             let robot_dir = robot;
             let robot = load_robot(&robot_dir, &overrides, &faults)?;
+            if !(video_from.is_finite() && video_from >= 0.0) {
+                return Err(SimError::Scenario(format!(
+                    "--video-from must be a time ≥ 0 s, not {video_from}"
+                )));
+            }
             let trigger = match (at, phase) {
                 (Some(t), _) => Trigger::At(t),
                 (None, Some(phase)) => Trigger::Phase { phase, after },
@@ -778,8 +788,14 @@ fn run(cli: Cli) -> Result<(), SimError> {
                 trigger,
                 observe,
             };
-            let (outcome, result) =
-                push_with_video(&robot, command, !open_loop, &push, seed, video.as_deref())?;
+            let (outcome, result) = push_with_video(
+                &robot,
+                command,
+                !open_loop,
+                &push,
+                seed,
+                video.as_deref().map(|path| (path, video_from)),
+            )?;
             let line = encode(&PushOutput {
                 robot: &robot.name,
                 command,
@@ -1103,6 +1119,7 @@ fn run_with_video(
     Ok(result)
 }
 
+/// A push run, with a video into `video.0` from simulated time `video.1` s.
 #[cfg(feature = "video")]
 fn push_with_video(
     robot: &Robot,
@@ -1110,13 +1127,13 @@ fn push_with_video(
     closed_loop: bool,
     push: &Push,
     seed: u64,
-    video: Option<&std::path::Path>,
+    video: Option<(&std::path::Path, f64)>,
 ) -> Result<(PushOutcome, capture_step_sim::WalkResult), SimError> {
-    let Some(path) = video else {
+    let Some((path, from)) = video else {
         return push_run(robot, command, closed_loop, push, seed);
     };
     create_parent_dir(path)?;
-    let mut writer = open_video(robot, path)?;
+    let mut writer = open_video(robot, path)?.starting_at(from);
     let result = capture_step_sim::push::push_run_with(
         robot,
         command,
@@ -1137,7 +1154,7 @@ fn push_with_video(
     closed_loop: bool,
     push: &Push,
     seed: u64,
-    video: Option<&std::path::Path>,
+    video: Option<(&std::path::Path, f64)>,
 ) -> Result<(PushOutcome, capture_step_sim::WalkResult), SimError> {
     if video.is_some() {
         return Err(video_not_built());

@@ -103,6 +103,13 @@ impl VideoWriter {
         })
     }
 
+    /// The same writer, its first frame at simulated time `start` s (the frames before
+    /// are not rendered: a video of only the part of a run that matters).
+    pub fn starting_at(mut self, start: f64) -> VideoWriter {
+        self.next_frame = start;
+        self
+    }
+
     /// Renders a frame if one is due at simulated time `time`.
     pub fn frame(&mut self, data: &mut MjData<Arc<MjModel>>, time: f64) -> Result<(), SimError> {
         if time + 1e-9 < self.next_frame {
