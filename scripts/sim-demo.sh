@@ -47,9 +47,10 @@ sim() { cargo run --release -q -p capture-step-sim "${features[@]}" -- "$@"; }
 
 start=$(date +%s)
 NAME="$(basename "$ROBOT")"
-# Per robot that ships a fitted stack: the gait layers its open loop walks on (the fit
-# logs that gait, and the open-loop survey below walks it too), the fitted variant of
-# scripts/fit-robot.sh the closed loop walks on, and footstep control's layer on top.
+# Per robot that ships a fitted stack: the gait layers on its config.toml (the fit logs
+# that gait; the fitted file holds them), the fitted variant of scripts/fit-robot.sh
+# both loops walk on, footstep control's layers on top for the closed loop, and the
+# demo's pushes.
 GAIT_LAYERS=()
 case "$NAME" in
   nimbro-op2-class)
