@@ -18,13 +18,23 @@ if ! command -v ffmpeg >/dev/null 2>&1 && command -v apt-get >/dev/null 2>&1 && 
 fi
 echo "== pendulum world: push experiment (out/pendulum/)" >&2
 mkdir -p out/pendulum
-bash scripts/pendulum.sh > out/pendulum/summary.txt
-tail -n 1 out/pendulum/summary.txt >&2
+# What scripts/pendulum.sh runs, built first, then run beside the push video (one
+# thread each; the video's open-loop run ends early and leaves a core idle).
+cargo build --release -q --example lipm_push_recovery
+target/release/examples/lipm_push_recovery > out/pendulum/summary.txt 2> out/pendulum/stderr.txt &
+pendulum_pid=$!
 if command -v ffmpeg >/dev/null 2>&1; then
   echo "== MuJoCo kid-size robot: one push, capture steps vs open loop (out/push-video/)" >&2
   bash scripts/push-video.sh >&2
 else
   echo "== (no ffmpeg: the push video is skipped)" >&2
 fi
+if ! wait "$pendulum_pid"; then
+  cat out/pendulum/stderr.txt >&2
+  exit 1
+fi
+cat out/pendulum/stderr.txt >&2
+rm -f out/pendulum/stderr.txt
+tail -n 1 out/pendulum/summary.txt >&2
 echo "== MuJoCo robot (out/sim/)" >&2
 bash scripts/sim-demo.sh
