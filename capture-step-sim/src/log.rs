@@ -31,6 +31,24 @@ pub struct LogRow {
 }
 
 impl LogRow {
+    /// A test row at `time` with `truth` and nothing else: default telemetry, zero joint
+    /// angles and targets, no IMU reading, a 10 ms period.
+    #[cfg(test)]
+    pub(crate) fn with_truth(time: f64, truth: &TruthState) -> LogRow {
+        LogRow::new(
+            time,
+            &Telemetry::default(),
+            &Sensors {
+                joint_angles: JointArray::splat(0.0),
+                imu: ImuReading::Missing,
+                dt: 0.01,
+                joint_valid: JointArray::splat(true),
+            },
+            &JointArray::splat(0.0),
+            truth,
+        )
+    }
+
     /// A row.
     pub fn new(
         time: f64,
@@ -327,18 +345,7 @@ mod tests {
 
     #[test]
     fn header_and_record_have_the_same_length() {
-        let row = LogRow::new(
-            0.0,
-            &Telemetry::default(),
-            &Sensors {
-                joint_angles: JointArray::splat(0.0),
-                imu: ImuReading::Missing,
-                dt: 0.01,
-                joint_valid: JointArray::splat(true),
-            },
-            &JointArray::splat(0.0),
-            &TruthState::default(),
-        );
+        let row = LogRow::with_truth(0.0, &TruthState::default());
         assert_eq!(LogRow::header().len(), row.record().len());
     }
 }

@@ -893,7 +893,6 @@ pub fn sweep_summary(robot: &str, s: &Sweep, provenance: &Provenance) -> serde_j
 mod tests {
     use super::{AppliedPush, CoM, recovery_time};
     use crate::log::{LogRow, TruthState};
-    use capture_step_core::{ImuReading, JointArray, Sensors, Telemetry};
 
     const PUSH: f64 = 5.0;
 
@@ -914,18 +913,7 @@ mod tests {
                     tilt: libm::hypot(roll, pitch),
                     ..TruthState::default()
                 };
-                LogRow::new(
-                    t,
-                    &Telemetry::default(),
-                    &Sensors {
-                        joint_angles: JointArray::splat(0.0),
-                        imu: ImuReading::Missing,
-                        dt: 0.01,
-                        joint_valid: JointArray::splat(true),
-                    },
-                    &JointArray::splat(0.0),
-                    &truth,
-                )
+                LogRow::with_truth(t, &truth)
             })
             .collect()
     }
